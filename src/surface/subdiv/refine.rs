@@ -105,6 +105,28 @@ fn pieces<'a, T>(mut s: &'a mut [T], bounds: &[usize], at: impl Fn(usize) -> usi
     out
 }
 
+/// Fills two arrays laid out alike (a relation's members and their local
+/// indices), one parallel task per chunk of `bounds`: `item(i, a, b)`
+/// writes item `i`'s own spans `a[at(i)..at(i + 1)]` and `b[..]`, indexed
+/// from 0. `at` is as for [`pieces`], and is also called at `bounds`' end.
+fn fill_spans<A: Send, B: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    bounds: &[usize],
+    at: impl Fn(usize) -> usize + Sync,
+    item: impl Fn(usize, &mut [A], &mut [B]) + Sync,
+) {
+    pieces(a, bounds, &at).into_par_iter().zip(pieces(b, bounds, &at)).enumerate().for_each(|(k, (a, b))| {
+        let o0 = at(bounds[k]);
+        let mut start = 0;
+        for i in bounds[k]..bounds[k + 1] {
+            let end = at(i + 1) - o0;
+            item(i, &mut a[start..end], &mut b[start..end]);
+            start = end;
+        }
+    });
+}
+
 /// Collects a parallel iterator into a Vec that asks for huge pages (see
 /// [`huge_capacity`]).
 trait CollectHuge: IndexedParallelIterator {
@@ -225,39 +247,23 @@ fn vertex_children_faces(
     to_face: impl Fn(u32, u16) -> (u32, u16) + Sync,
 ) {
     let vfo = &p.vert_face_offsets;
-    pieces(vf, vb, |v| vfo[v] as usize)
-        .into_par_iter()
-        .zip(pieces(vl, vb, |v| vfo[v] as usize))
-        .enumerate()
-        .for_each(|(k, (vf, vl))| {
-            let o0 = vfo[vb[k]] as usize;
-            for v in vb[k]..vb[k + 1] {
-                let mut o = vfo[v] as usize - o0;
-                for (&f, &l) in p.vertex_faces(v).iter().zip(p.vertex_face_locals(v)) {
-                    (vf[o], vl[o]) = to_face(f, l);
-                    o += 1;
-                }
-            }
-        });
+    let at = |v: usize| vfo[v] as usize;
+    fill_spans(vf, vl, vb, at, |v, vf, vl| {
+        for (o, (&f, &l)) in p.vertex_faces(v).iter().zip(p.vertex_face_locals(v)).enumerate() {
+            (vf[o], vl[o]) = to_face(f, l);
+        }
+    });
 }
 
 fn vertex_children_edges(p: &Level, ci: &ChildIndex, vb: &[usize], ve: &mut [u32], vl: &mut [u8]) {
     let veo = &p.vert_edge_offsets;
-    pieces(ve, vb, |v| veo[v] as usize)
-        .into_par_iter()
-        .zip(pieces(vl, vb, |v| veo[v] as usize))
-        .enumerate()
-        .for_each(|(k, (ve, vl))| {
-            let o0 = veo[vb[k]] as usize;
-            for v in vb[k]..vb[k + 1] {
-                let mut o = veo[v] as usize - o0;
-                for (&e, &l) in p.vertex_edges(v).iter().zip(p.vertex_edge_locals(v)) {
-                    ve[o] = ci.edge_edge(e as usize, l as usize);
-                    vl[o] = 1;
-                    o += 1;
-                }
-            }
-        });
+    let at = |v: usize| veo[v] as usize;
+    fill_spans(ve, vl, vb, at, |v, ve, vl| {
+        for (o, (&e, &l)) in p.vertex_edges(v).iter().zip(p.vertex_edge_locals(v)).enumerate() {
+            ve[o] = ci.edge_edge(e as usize, l as usize);
+            vl[o] = 1;
+        }
+    });
 }
 
 // Every child offset table below is in closed form from the parent's (the
@@ -276,7 +282,6 @@ fn refine_quads(p: &Level, ci: &ChildIndex, full: bool) -> Level {
     let vfo = &p.vert_face_offsets;
     let veo = &p.vert_edge_offsets;
     let (fb, eb, vb) = (chunk_bounds(nf), chunk_bounds(ne), chunk_bounds(nv));
-    let pef = |e: usize| (efo[e + 1] - efo[e]) as usize;
 
     // Faces: child face `fo[f] + j` is the quad at corner j of face f
     let faces = || {
@@ -367,59 +372,47 @@ fn refine_quads(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         let (el_in, el_half) = edge_face_local.split_at_mut(2 * nfv);
         let inner = || {
             let at = |f: usize| 2 * fo[f] as usize;
-            pieces(ef_in, &fb, at).into_par_iter().zip(pieces(el_in, &fb, at)).enumerate().for_each(
-                |(k, (efs, els))| {
-                    let o0 = 2 * fo[fb[k]] as usize;
-                    for f in fb[k]..fb[k + 1] {
-                        let base = fo[f] as usize;
-                        let n = p.face_size(f);
-                        for j in 0..n {
-                            let jn = if j + 1 < n { j + 1 } else { 0 };
-                            let o = 2 * (base + j) - o0;
-                            efs[o] = (base + j) as u32;
-                            els[o] = if n == 4 { jn as u16 } else { 1 };
-                            efs[o + 1] = (base + jn) as u32;
-                            els[o + 1] = if n == 4 { ((jn + 2) & 3) as u16 } else { 2 };
-                        }
-                    }
-                },
-            )
+            fill_spans(ef_in, el_in, &fb, at, |f, efs, els| {
+                let base = fo[f] as usize;
+                let n = p.face_size(f);
+                for j in 0..n {
+                    let jn = if j + 1 < n { j + 1 } else { 0 };
+                    let o = 2 * j;
+                    efs[o] = (base + j) as u32;
+                    els[o] = if n == 4 { jn as u16 } else { 1 };
+                    efs[o + 1] = (base + jn) as u32;
+                    els[o + 1] = if n == 4 { ((jn + 2) & 3) as u16 } else { 2 };
+                }
+            })
         };
         let halves = || {
             let at = |e: usize| 2 * efo[e] as usize;
-            pieces(ef_half, &eb, at).into_par_iter().zip(pieces(el_half, &eb, at)).enumerate().for_each(
-                |(k, (efs, els))| {
-                    let o0 = 2 * efo[eb[k]] as usize;
-                    for e in eb[k]..eb[k + 1] {
-                        let ev = p.edge_verts[e];
-                        let pf = p.edge_faces(e);
-                        let pl = p.edge_face_locals(e);
-                        for j in 0..2 {
-                            let mut o = 2 * efo[e] as usize + j * pef(e) - o0;
-                            for i in 0..pf.len() {
-                                let f = pf[i] as usize;
-                                let k = pl[i] as usize;
-                                let fv = p.face_vertices(f);
-                                let child_of_edge =
-                                    if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
-                                let mut cif = k + child_of_edge;
-                                if cif == fv.len() {
-                                    cif = 0;
-                                }
-                                efs[o] = fo[f] + cif as u32;
-                                els[o] = if fv.len() == 4 {
-                                    k as u16
-                                } else if child_of_edge == 1 {
-                                    3
-                                } else {
-                                    0
-                                };
-                                o += 1;
-                            }
+            fill_spans(ef_half, el_half, &eb, at, |e, efs, els| {
+                let ev = p.edge_verts[e];
+                let pf = p.edge_faces(e);
+                let pl = p.edge_face_locals(e);
+                for j in 0..2 {
+                    for i in 0..pf.len() {
+                        let f = pf[i] as usize;
+                        let k = pl[i] as usize;
+                        let fv = p.face_vertices(f);
+                        let child_of_edge = if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
+                        let mut cif = k + child_of_edge;
+                        if cif == fv.len() {
+                            cif = 0;
                         }
+                        let o = j * pf.len() + i;
+                        efs[o] = fo[f] + cif as u32;
+                        els[o] = if fv.len() == 4 {
+                            k as u16
+                        } else if child_of_edge == 1 {
+                            3
+                        } else {
+                            0
+                        };
                     }
-                },
-            )
+                }
+            })
         };
         rayon::join(inner, halves);
         (edge_face_offsets, edge_faces, edge_face_local)
@@ -455,40 +448,28 @@ fn refine_quads(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         };
         let of_faces = || {
             let at = |f: usize| fo[f] as usize;
-            pieces(vf_f, &fb, at).into_par_iter().zip(pieces(vl_f, &fb, at)).enumerate().for_each(
-                |(k, (vfs, vls))| {
-                    let o0 = fo[fb[k]] as usize;
-                    for f in fb[k]..fb[k + 1] {
-                        let n = p.face_size(f);
-                        let o = fo[f] as usize - o0;
-                        for j in 0..n {
-                            vfs[o + j] = fo[f] + j as u32;
-                            vls[o + j] = if n == 4 { ((j + 2) & 3) as u16 } else { 2 };
-                        }
-                    }
-                },
-            )
+            fill_spans(vf_f, vl_f, &fb, at, |f, vfs, vls| {
+                let n = p.face_size(f);
+                for j in 0..n {
+                    vfs[j] = fo[f] + j as u32;
+                    vls[j] = if n == 4 { ((j + 2) & 3) as u16 } else { 2 };
+                }
+            })
         };
         let of_edges = || {
             let at = |e: usize| 2 * efo[e] as usize;
-            pieces(vf_e, &eb, at).into_par_iter().zip(pieces(vl_e, &eb, at)).enumerate().for_each(
-                |(k, (vfs, vls))| {
-                    let o0 = 2 * efo[eb[k]] as usize;
-                    for e in eb[k]..eb[k + 1] {
-                        let mut o = 2 * efo[e] as usize - o0;
-                        for (&f, &k) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)) {
-                            let n = p.face_size(f as usize);
-                            let k = k as usize;
-                            let k1 = if k + 1 == n { 0 } else { k + 1 };
-                            vfs[o] = fo[f as usize] + k1 as u32;
-                            vls[o] = if n == 4 { k as u16 } else { 3 };
-                            vfs[o + 1] = fo[f as usize] + k as u32;
-                            vls[o + 1] = if n == 4 { k1 as u16 } else { 1 };
-                            o += 2;
-                        }
-                    }
-                },
-            )
+            fill_spans(vf_e, vl_e, &eb, at, |e, vfs, vls| {
+                for (i, (&f, &k)) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)).enumerate() {
+                    let n = p.face_size(f as usize);
+                    let k = k as usize;
+                    let k1 = if k + 1 == n { 0 } else { k + 1 };
+                    let o = 2 * i;
+                    vfs[o] = fo[f as usize] + k1 as u32;
+                    vls[o] = if n == 4 { k as u16 } else { 3 };
+                    vfs[o + 1] = fo[f as usize] + k as u32;
+                    vls[o + 1] = if n == 4 { k1 as u16 } else { 1 };
+                }
+            })
         };
         rayon::join(of_vertices, || rayon::join(of_faces, of_edges));
         (vert_face_offsets, vert_faces, vert_face_local)
@@ -516,54 +497,42 @@ fn refine_quads(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         let (ve_v, rest) = vert_edges.split_at_mut(v_end as usize);
         let (ve_f, ve_e) = rest.split_at_mut(nfv);
         let (vl_v, rest) = vert_edge_local.split_at_mut(v_end as usize);
-        // The locals of face children stay 0: the face child is end 0 of its edges
-        let (_, vl_e) = rest.split_at_mut(nfv);
+        let (vl_f, vl_e) = rest.split_at_mut(nfv);
         let of_vertices = || vertex_children_edges(p, ci, &vb, ve_v, vl_v);
+        // The locals of face children stay 0: the face child is end 0 of its edges
         let of_faces = || {
             let at = |f: usize| fo[f] as usize;
-            pieces(ve_f, &fb, at).into_par_iter().enumerate().for_each(|(k, ves)| {
-                let o0 = fo[fb[k]] as usize;
-                for f in fb[k]..fb[k + 1] {
-                    let n = p.face_size(f);
-                    let o = fo[f] as usize - o0;
-                    for j in 0..n {
-                        let jl = if j > 0 { j - 1 } else { n - 1 };
-                        ves[o + j] = fo[f] + jl as u32;
-                    }
+            fill_spans(ve_f, vl_f, &fb, at, |f, es, _| {
+                let n = p.face_size(f);
+                for j in 0..n {
+                    let jl = if j > 0 { j - 1 } else { n - 1 };
+                    es[j] = fo[f] + jl as u32;
                 }
-            });
+            })
         };
         let of_edges = || {
             let at = |e: usize| 2 * e + efo[e] as usize;
-            pieces(ve_e, &eb, at).into_par_iter().zip(pieces(vl_e, &eb, at)).enumerate().for_each(
-                |(k, (ves, vls))| {
-                    let o0 = at(eb[k]);
-                    for e in eb[k]..eb[k + 1] {
-                        let o = at(e) - o0;
-                        let ev = p.edge_verts[e];
-                        let es = &mut ves[o..];
-                        let ls = &mut vls[o..];
-                        es[0] = ci.edge_edge(e, 0);
-                        es[1] = ci.edge_edge(e, 1);
-                        ls[0] = 0;
-                        ls[1] = 0;
-                        let mut cnt = 2;
-                        for (i, (&f, &k)) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)).enumerate() {
-                            es[cnt] = fo[f as usize] + k as u32;
-                            ls[cnt] = 1;
-                            cnt += 1;
-                            if i == 0 && cnt == 3 {
-                                if ev[0] != ev[1] && p.face_vertices(f as usize)[k as usize] == ev[0] {
-                                    es.swap(0, 1);
-                                    ls.swap(0, 1);
-                                }
-                                es.swap(1, 2);
-                                ls.swap(1, 2);
-                            }
+            fill_spans(ve_e, vl_e, &eb, at, |e, es, ls| {
+                let ev = p.edge_verts[e];
+                es[0] = ci.edge_edge(e, 0);
+                es[1] = ci.edge_edge(e, 1);
+                ls[0] = 0;
+                ls[1] = 0;
+                let mut cnt = 2;
+                for (i, (&f, &k)) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)).enumerate() {
+                    es[cnt] = fo[f as usize] + k as u32;
+                    ls[cnt] = 1;
+                    cnt += 1;
+                    if i == 0 && cnt == 3 {
+                        if ev[0] != ev[1] && p.face_vertices(f as usize)[k as usize] == ev[0] {
+                            es.swap(0, 1);
+                            ls.swap(0, 1);
                         }
+                        es.swap(1, 2);
+                        ls.swap(1, 2);
                     }
-                },
-            )
+                }
+            })
         };
         rayon::join(of_vertices, || rayon::join(of_faces, of_edges));
         (vert_edge_offsets, vert_edges, vert_edge_local)
@@ -583,7 +552,6 @@ fn refine_tris(p: &Level, ci: &ChildIndex, full: bool) -> Level {
     let vfo = &p.vert_face_offsets;
     let veo = &p.vert_edge_offsets;
     let (fb, eb, vb) = (chunk_bounds(nf), chunk_bounds(ne), chunk_bounds(nv));
-    let pef = |e: usize| (efo[e + 1] - efo[e]) as usize;
 
     // Faces: child faces 4f..4f+3 (corners 0, 1, 2, then the middle)
     let faces = || {
@@ -678,29 +646,24 @@ fn refine_tris(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         };
         let halves = || {
             let at = |e: usize| 2 * efo[e] as usize;
-            pieces(ef_half, &eb, at).into_par_iter().zip(pieces(el_half, &eb, at)).enumerate().for_each(
-                |(k, (efs, els))| {
-                    let o0 = at(eb[k]);
-                    for e in eb[k]..eb[k + 1] {
-                        let ev = p.edge_verts[e];
-                        for j in 0..2 {
-                            let mut o = at(e) + j * pef(e) - o0;
-                            for (&f, &k) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)) {
-                                let fv = p.face_vertices(f as usize);
-                                let k = k as usize;
-                                let coe = if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
-                                let mut cif = k + coe;
-                                if cif == 3 {
-                                    cif = 0;
-                                }
-                                efs[o] = 4 * f + cif as u32;
-                                els[o] = k as u16;
-                                o += 1;
-                            }
+            fill_spans(ef_half, el_half, &eb, at, |e, efs, els| {
+                let ev = p.edge_verts[e];
+                let pf = p.edge_faces(e);
+                for j in 0..2 {
+                    for (i, (&f, &k)) in pf.iter().zip(p.edge_face_locals(e)).enumerate() {
+                        let fv = p.face_vertices(f as usize);
+                        let k = k as usize;
+                        let coe = if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
+                        let mut cif = k + coe;
+                        if cif == 3 {
+                            cif = 0;
                         }
+                        let o = j * pf.len() + i;
+                        efs[o] = 4 * f + cif as u32;
+                        els[o] = k as u16;
                     }
-                },
-            )
+                }
+            })
         };
         rayon::join(inner, halves);
         (edge_face_offsets, edge_faces, edge_face_local)
@@ -721,24 +684,18 @@ fn refine_tris(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         let of_vertices = || vertex_children_faces(p, &vb, vf_v, vl_v, |f, k| (4 * f + k as u32, k));
         let of_edges = || {
             let at = |e: usize| 3 * efo[e] as usize;
-            pieces(vf_e, &eb, at).into_par_iter().zip(pieces(vl_e, &eb, at)).enumerate().for_each(
-                |(k, (vfs, vls))| {
-                    let o0 = at(eb[k]);
-                    for e in eb[k]..eb[k + 1] {
-                        let mut o = at(e) - o0;
-                        for (&f, &k) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)) {
-                            let k = k as u32;
-                            vfs[o] = 4 * f + (k + 1) % 3;
-                            vls[o] = k as u16;
-                            vfs[o + 1] = 4 * f + 3;
-                            vls[o + 1] = ((k + 2) % 3) as u16;
-                            vfs[o + 2] = 4 * f + k;
-                            vls[o + 2] = ((k + 1) % 3) as u16;
-                            o += 3;
-                        }
-                    }
-                },
-            )
+            fill_spans(vf_e, vl_e, &eb, at, |e, vfs, vls| {
+                for (i, (&f, &k)) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)).enumerate() {
+                    let k = k as u32;
+                    let o = 3 * i;
+                    vfs[o] = 4 * f + (k + 1) % 3;
+                    vls[o] = k as u16;
+                    vfs[o + 1] = 4 * f + 3;
+                    vls[o + 1] = ((k + 2) % 3) as u16;
+                    vfs[o + 2] = 4 * f + k;
+                    vls[o + 2] = ((k + 1) % 3) as u16;
+                }
+            })
         };
         rayon::join(of_vertices, of_edges);
         (vert_face_offsets, vert_faces, vert_face_local)
@@ -766,37 +723,32 @@ fn refine_tris(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         let of_vertices = || vertex_children_edges(p, ci, &vb, ve_v, vl_v);
         let of_edges = || {
             let at = |e: usize| 2 * e + 2 * efo[e] as usize;
-            pieces(ve_e, &eb, at).into_par_iter().zip(pieces(vl_e, &eb, at)).enumerate().for_each(
-                |(k, (ves, vls))| {
-                    let o0 = at(eb[k]);
-                    for e in eb[k]..eb[k + 1] {
-                        let mut o = at(e) - o0;
-                        let ev = p.edge_verts[e];
-                        let mut ce1 = 0;
-                        for (i, (&f, &k)) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)).enumerate() {
-                            let k = k as u32;
-                            if i == 0 {
-                                let rev = ev[0] != ev[1] && p.face_vertices(f as usize)[k as usize] != ev[0];
-                                let ce0 = ci.edge_edge(e, (!rev) as usize);
-                                ce1 = ci.edge_edge(e, rev as usize);
-                                ves[o] = ce0;
-                                vls[o] = 0;
-                                o += 1;
-                            }
-                            ves[o] = 3 * f + (k + 1) % 3;
-                            vls[o] = 1;
-                            ves[o + 1] = 3 * f + k;
-                            vls[o + 1] = 0;
-                            o += 2;
-                            if i == 0 {
-                                ves[o] = ce1;
-                                vls[o] = 0;
-                                o += 1;
-                            }
-                        }
+            fill_spans(ve_e, vl_e, &eb, at, |e, ves, vls| {
+                let mut o = 0;
+                let ev = p.edge_verts[e];
+                let mut ce1 = 0;
+                for (i, (&f, &k)) in p.edge_faces(e).iter().zip(p.edge_face_locals(e)).enumerate() {
+                    let k = k as u32;
+                    if i == 0 {
+                        let rev = ev[0] != ev[1] && p.face_vertices(f as usize)[k as usize] != ev[0];
+                        let ce0 = ci.edge_edge(e, (!rev) as usize);
+                        ce1 = ci.edge_edge(e, rev as usize);
+                        ves[o] = ce0;
+                        vls[o] = 0;
+                        o += 1;
                     }
-                },
-            )
+                    ves[o] = 3 * f + (k + 1) % 3;
+                    vls[o] = 1;
+                    ves[o + 1] = 3 * f + k;
+                    vls[o + 1] = 0;
+                    o += 2;
+                    if i == 0 {
+                        ves[o] = ce1;
+                        vls[o] = 0;
+                        o += 1;
+                    }
+                }
+            })
         };
         rayon::join(of_vertices, of_edges);
         (vert_edge_offsets, vert_edges, vert_edge_local)
@@ -934,4 +886,104 @@ fn subdivide_sharpness(p: &Level, c: &mut Level, ci: &ChildIndex, method: Crease
             }
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every relation of `l` agrees with face → vertices: each face corner's
+    /// edge joins that corner to the next, and the edge → faces, vertex →
+    /// faces and vertex → edges lists hold exactly the incidences, with
+    /// local indices that point back. Interior vertices of a closed fan list
+    /// face i between edges i and i + 1.
+    fn check_relations(l: &Level) {
+        let mut edge_uses = vec![0usize; l.num_edges()];
+        let mut vert_uses = vec![0usize; l.num_vertices];
+        for f in 0..l.num_faces() {
+            let (fv, fe) = (l.face_vertices(f), l.face_edges(f));
+            for j in 0..fv.len() {
+                let (a, b) = (fv[j], fv[(j + 1) % fv.len()]);
+                let ev = l.edge_verts[fe[j] as usize];
+                assert!(ev == [a, b] || ev == [b, a], "face {f} corner {j}: edge {ev:?} is not {a}–{b}");
+                edge_uses[fe[j] as usize] += 1;
+                vert_uses[fv[j] as usize] += 1;
+            }
+        }
+        for e in 0..l.num_edges() {
+            assert_eq!(l.edge_faces(e).len(), edge_uses[e], "edge {e}");
+            for (&f, &k) in l.edge_faces(e).iter().zip(l.edge_face_locals(e)) {
+                assert_eq!(l.face_edges(f as usize)[k as usize], e as u32, "edge {e} face {f}");
+            }
+        }
+        for v in 0..l.num_vertices {
+            let (vf, ve) = (l.vertex_faces(v), l.vertex_edges(v));
+            assert_eq!(vf.len(), vert_uses[v], "vertex {v}");
+            for (&f, &k) in vf.iter().zip(l.vertex_face_locals(v)) {
+                assert_eq!(l.face_vertices(f as usize)[k as usize], v as u32, "vertex {v} face {f}");
+            }
+            for (&e, &k) in ve.iter().zip(l.vertex_edge_locals(v)) {
+                assert_eq!(l.edge_verts[e as usize][k as usize], v as u32, "vertex {v} edge {e}");
+            }
+            if ve.len() == vf.len() && !l.vtags[v].non_manifold {
+                for i in 0..vf.len() {
+                    let fe = l.face_edges(vf[i] as usize);
+                    assert!(
+                        fe.contains(&ve[i]) && fe.contains(&ve[(i + 1) % ve.len()]),
+                        "vertex {v} fan {i}"
+                    );
+                }
+            }
+        }
+        let edges: usize = (0..l.num_vertices).map(|v| l.vertex_edges(v).len()).sum();
+        assert_eq!(edges, 2 * l.num_edges());
+    }
+
+    /// An n×n grid of quads on a torus (closed, so every vertex has a full
+    /// fan), with every seventh quad split into two triangles when `mixed`.
+    fn torus_grid(n: u32, mixed: bool) -> Level {
+        let at = |i: u32, j: u32| (i % n) * n + j % n;
+        let (mut offsets, mut verts) = (vec![0u32], Vec::new());
+        for i in 0..n {
+            for j in 0..n {
+                let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
+                if mixed && (i * n + j) % 7 == 0 {
+                    verts.extend([q[0], q[1], q[2], q[0], q[2], q[3]]);
+                    offsets.extend([verts.len() as u32 - 3, verts.len() as u32]);
+                } else {
+                    verts.extend(q);
+                    offsets.push(verts.len() as u32);
+                }
+            }
+        }
+        let mut l = Level::from_faces((n * n) as usize, &offsets, &verts);
+        l.apply_tags(false, false);
+        l
+    }
+
+    /// The tables are written per task over chunks of `CHUNK` parent items;
+    /// the goldens' cages fit in one chunk, so this checks the offsets where
+    /// chunks meet, on parents of 2–4 chunks of faces, edges and vertices.
+    #[test]
+    fn refinement_across_many_chunks_keeps_every_relation_consistent() {
+        let n = 140; // 19,600 vertices, 39,200 edges
+        assert!(n * n > CHUNK as u32);
+        let quads = torus_grid(n, true);
+        check_relations(&quads);
+        check_relations(&refine_level(&quads, Split::Quads, CreaseMethod::Uniform));
+        let tris = {
+            let q = torus_grid(n, false);
+            let mut verts = Vec::new();
+            for f in 0..q.num_faces() {
+                let v = q.face_vertices(f);
+                verts.extend([v[0], v[1], v[2], v[0], v[2], v[3]]);
+            }
+            let offsets: Vec<u32> = (0..=verts.len() as u32 / 3).map(|i| 3 * i).collect();
+            let mut l = Level::from_faces(q.num_vertices, &offsets, &verts);
+            l.apply_tags(false, false);
+            l
+        };
+        assert!(tris.num_faces() > 2 * CHUNK);
+        check_relations(&refine_level(&tris, Split::Tris, CreaseMethod::Uniform));
+    }
 }
