@@ -128,6 +128,7 @@ struct RayPre {
 }
 
 impl RayPre {
+    #[inline(always)]
     fn new(ray: &Ray) -> RayPre {
         let shear = RayShear::new(ray);
         let (k, s) = shear.axes();
@@ -534,18 +535,12 @@ impl WideBvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let r = RayPre::new(ray);
-        let mut best = Best { t: ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| {
-            #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
-                unsafe { self.closest_avx2(&r, &mut best, stack) };
-                return;
-            }
-            self.closest_portable(&r, &mut best, stack);
-        });
-        (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU has AVX2 (checked at build).
+            return unsafe { self.intersect_avx2(ray) };
+        }
+        self.intersect_with(ray, test_node_portable)
     }
 
     /// Whether anything lies on the ray within `[ray.tmin, ray.tmax)`.
@@ -553,46 +548,59 @@ impl WideBvh {
         if self.nodes.is_empty() {
             return false;
         }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU has AVX2 (checked at build).
+            return unsafe { self.occluded_avx2(ray) };
+        }
+        self.occluded_with(ray, test_node_portable)
+    }
+
+    /// [`WideBvh::intersect`] on AVX2: the per-ray setup, the traversal and
+    /// the leaf tests compiled into one function.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
+        self.intersect_with(ray, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
+        self.occluded_with(ray, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+    }
+
+    #[inline(always)]
+    fn intersect_with(
+        &self,
+        ray: &Ray,
+        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+    ) -> Option<Hit> {
         let r = RayPre::new(ray);
-        self.with_stack(|stack| {
-            #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
-                return unsafe { self.occluded_avx2(&r, stack) };
-            }
-            self.occluded_portable(&r, stack)
-        })
+        let mut best = Best { t: ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
+        self.with_stack(|stack| self.closest_generic(&r, &mut best, stack, test));
+        (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
+    }
+
+    #[inline(always)]
+    fn occluded_with(&self, ray: &Ray, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
+        let r = RayPre::new(ray);
+        self.with_stack(|stack| self.occluded_generic(&r, stack, test))
     }
 
     #[inline(always)]
     fn with_stack<R>(&self, f: impl FnOnce(&mut [MaybeUninit<u64>]) -> R) -> R {
-        if self.stack_need <= STACK_SIZE {
-            let mut stack = [MaybeUninit::<u64>::uninit(); STACK_SIZE];
-            f(&mut stack)
+        // One call of `f`, so that it is inlined here rather than outlined
+        // as a closure called from two places.
+        let mut fixed = [MaybeUninit::<u64>::uninit(); STACK_SIZE];
+        let mut heap = Vec::new();
+        let stack: &mut [MaybeUninit<u64>] = if self.stack_need <= STACK_SIZE {
+            &mut fixed
         } else {
-            let mut stack = vec![MaybeUninit::<u64>::uninit(); self.stack_need];
-            f(&mut stack)
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn closest_avx2(&self, r: &RayPre, best: &mut Best, stack: &mut [MaybeUninit<u64>]) {
-        self.closest_generic(r, best, stack, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
-    }
-
-    fn closest_portable(&self, r: &RayPre, best: &mut Best, stack: &mut [MaybeUninit<u64>]) {
-        self.closest_generic(r, best, stack, test_node_portable)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn occluded_avx2(&self, r: &RayPre, stack: &mut [MaybeUninit<u64>]) -> bool {
-        self.occluded_generic(r, stack, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
-    }
-
-    fn occluded_portable(&self, r: &RayPre, stack: &mut [MaybeUninit<u64>]) -> bool {
-        self.occluded_generic(r, stack, test_node_portable)
+            heap.resize(self.stack_need, MaybeUninit::uninit());
+            &mut heap
+        };
+        f(stack)
     }
 
     /// Front-to-back traversal. Stack entries are `tnear bits << 32 | node`;

@@ -19,11 +19,13 @@ pub struct RayShear {
 }
 
 impl RayShear {
+    #[inline(always)]
     pub fn new(ray: &Ray) -> Self {
-        let d = ray.d;
-        let [kx, ky, kz] = permutation(d);
-        let dz = d[kz];
-        RayShear { kx, ky, kz, sx: d[kx] / dz, sy: d[ky] / dz, sz: 1.0 / dz, o: ray.o }
+        let [kx, ky, kz] = permutation(ray.d);
+        // Indices masked into a 4-array: no bounds checks (they are < 3).
+        let d = ray.d.extend(0.0).to_array();
+        let dz = d[kz & 3];
+        RayShear { kx, ky, kz, sx: d[kx & 3] / dz, sy: d[ky & 3] / dz, sz: 1.0 / dz, o: ray.o }
     }
 
     /// The axis permutation `[kx, ky, kz]` and the shear `[sx, sy, sz]`, for
@@ -34,21 +36,27 @@ impl RayShear {
 }
 
 /// The axis permutation `[kx, ky, kz]` of [`RayShear`] for direction `d`:
-/// the largest |d| component becomes z, and x, y are swapped when it is
-/// negative, to keep the winding of triangles.
-#[inline]
+/// the largest |d| component becomes z (ties go to the later axis, as in
+/// `if x > y { if x > z {x} else {z} } else if y > z {y} else {z}`), and x,
+/// y are swapped when it is negative, to keep the winding of triangles.
+///
+/// Written as integer arithmetic on comparison bits rather than branches:
+/// for incoherent rays (diffuse bounces) the branches are coin flips, and
+/// every traced ray makes this permutation once.
+#[inline(always)]
 pub fn permutation(d: Vec3) -> [usize; 3] {
     let ad = d.abs();
-    let kz = if ad.x > ad.y {
-        if ad.x > ad.z { 0 } else { 2 }
-    } else if ad.y > ad.z {
-        1
-    } else {
-        2
-    };
-    let kx = (kz + 1) % 3;
-    let ky = (kx + 1) % 3;
-    if d[kz] < 0.0 { [ky, kx, kz] } else { [kx, ky, kz] }
+    let x_max = ((ad.x > ad.y) & (ad.x > ad.z)) as usize;
+    let y_gt_z = (ad.y > ad.z) as usize;
+    // x largest: 0; else y over z: 1; else 2 (if x > y but not x > z, then
+    // z ≥ x > y, so `y_gt_z` is 0 there).
+    let kz = (1 - x_max) * (2 - y_gt_z);
+    let kx = if kz == 2 { 0 } else { kz + 1 };
+    let ky = if kz == 0 { 2 } else { kz - 1 };
+    let neg = (d.extend(0.0).to_array()[kz & 3] < 0.0) as usize;
+    // Swap kx and ky when d[kz] < 0.
+    let swap = (kx ^ ky) * neg;
+    [kx ^ swap, ky ^ swap, kz]
 }
 
 /// Intersects the ray with triangle `(p0, p1, p2)`.
@@ -101,6 +109,36 @@ pub fn intersect_triangle(ray: &Ray, s: &RayShear, p: &[Vec3; 3]) -> Option<(f32
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The permutation as first written, with branches.
+    fn permutation_branchy(d: Vec3) -> [usize; 3] {
+        let ad = d.abs();
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z { 0 } else { 2 }
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        let kx = (kz + 1) % 3;
+        let ky = (kx + 1) % 3;
+        if d[kz] < 0.0 { [ky, kx, kz] } else { [kx, ky, kz] }
+    }
+
+    /// Every sign pattern and every tie among |x|, |y|, |z| (including
+    /// zeros, negative zeros and NaN) against the branchy definition.
+    #[test]
+    fn branch_free_permutation_matches_the_branchy_one() {
+        let vals = [0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.0, -2.0, f32::NAN, f32::INFINITY];
+        for &x in &vals {
+            for &y in &vals {
+                for &z in &vals {
+                    let d = Vec3::new(x, y, z);
+                    assert_eq!(permutation(d), permutation_branchy(d), "{d:?}");
+                }
+            }
+        }
+    }
 
     fn hit(ray: &Ray, p: &[Vec3; 3]) -> Option<(f32, Vec2)> {
         intersect_triangle(ray, &RayShear::new(ray), p)
