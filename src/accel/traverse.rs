@@ -780,9 +780,12 @@ struct Packet<'a> {
     d: [[f32; PACKET]; 3],
     rdir: [[f32; PACKET]; 3],
     tmin: [f32; PACKET],
-    /// Interval bounds over the packet.
-    olo: [f32; 3],
-    ohi: [f32; 3],
+    /// Interval bounds over the packet: per axis, the origin bound that
+    /// gives the smallest distance to the near plane (`onear`) and the
+    /// largest to the far plane (`ofar`), and the reciprocal directions'
+    /// range `[rlo, rhi]` (one sign per axis).
+    onear: [f32; 3],
+    ofar: [f32; 3],
     rlo: [f32; 3],
     rhi: [f32; 3],
     tmin_lo: f32,
@@ -815,7 +818,7 @@ impl<'a> Packet<'a> {
         // As `RayPre::new`, so the per-ray filter computes the same bits.
         let mut rdir = [[0.0; PACKET]; 3];
         let (mut near, mut far) = ([0; 3], [0; 3]);
-        let (mut olo, mut ohi, mut rlo, mut rhi) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+        let (mut onear, mut ofar, mut rlo, mut rhi) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for a in 0..3 {
             let mut negs = 0;
             for j in 0..PACKET {
@@ -829,11 +832,14 @@ impl<'a> Packet<'a> {
             let neg = negs != 0;
             near[a] = 2 * a + neg as usize;
             far[a] = 2 * a + 1 - neg as usize;
-            (olo[a], ohi[a]) = min_max16(&o[a]);
+            let (olo, ohi) = min_max16(&o[a]);
+            // Near plane minus origin is smallest from the far side of the
+            // origin box, which is the high side for positive directions.
+            (onear[a], ofar[a]) = if neg { (olo, ohi) } else { (ohi, olo) };
             (rlo[a], rhi[a]) = min_max16(&rdir[a]);
         }
         let tmin_lo = min_max16(&tmin).0;
-        Some(Packet { n, rays, o, d, rdir, tmin, olo, ohi, rlo, rhi, tmin_lo, near, far })
+        Some(Packet { n, rays, o, d, rdir, tmin, onear, ofar, rlo, rhi, tmin_lo, near, far })
     }
 
     /// [`Packet::new`] compiled for AVX-512.
@@ -1067,9 +1073,15 @@ impl Iterator for Bits {
 }
 
 /// Interval node test: a child is entered if any ray of the packet may hit
-/// its box. Rounding is monotone, so the interval products bound every
-/// ray's own computed slab distances, and the single-ray robustness margin
-/// carries over.
+/// its box. Per axis the entry distance is bounded below by the least of the
+/// products `(b - o) * r` over the origin and reciprocal-direction
+/// intervals, and the exit distance above by the greatest. As `r` has one
+/// sign per axis, the extreme `b - o` is known (`Packet::onear`, `ofar`) and
+/// only the sign of that difference picks the end of `[rlo, rhi]`: one
+/// product per plane instead of the least or greatest of four, and the same
+/// value, since rounding is monotone. So the interval bounds every ray's own
+/// computed slab distances, and the single-ray robustness margin carries
+/// over.
 #[allow(clippy::needless_range_loop)] // lane loops
 #[inline(always)]
 fn test_node_interval(n: &Node8, p: &Packet, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
@@ -1078,12 +1090,15 @@ fn test_node_interval(n: &Node8, p: &Packet, tmax: f32, tnear: &mut [f32; 8]) ->
         let mut t0 = p.tmin_lo;
         let mut t1 = tmax;
         for a in 0..3 {
-            let (bn, bf) = (n.bounds[p.near[a]][i], n.bounds[p.far[a]][i]);
-            let (n0, n1) = (bn - p.ohi[a], bn - p.olo[a]);
-            let (f0, f1) = (bf - p.ohi[a], bf - p.olo[a]);
             let (r0, r1) = (p.rlo[a], p.rhi[a]);
-            let tn = (n0 * r0).min(n0 * r1).min(n1 * r0).min(n1 * r1);
-            let tf = (f0 * r0).max(f0 * r1).max(f1 * r0).max(f1 * r1);
+            // Least of (bn - o) * r: with bn - onear ≥ 0 the smallest
+            // reciprocal (r > 0: the smallest positive; r < 0: the most
+            // negative, with bn - onear the largest difference), else the
+            // largest. Greatest of (bf - o) * r: the other way round.
+            let xn = n.bounds[p.near[a]][i] - p.onear[a];
+            let xf = n.bounds[p.far[a]][i] - p.ofar[a];
+            let tn = xn * if xn >= 0.0 { r0 } else { r1 };
+            let tf = xf * if xf >= 0.0 { r1 } else { r0 };
             t0 = if tn > t0 { tn } else { t0 };
             t1 = if tf < t1 { tf } else { t1 };
         }
@@ -1493,6 +1508,73 @@ mod tests {
         for threads in [2, 3, 8] {
             assert!(key(&build(threads)) == one, "the tree differs with {threads} threads");
         }
+    }
+
+    /// The interval node test picks one corner of the origin × reciprocal
+    /// box per plane; it must give the same mask and entry distances as
+    /// the least (greatest) of all four corner products, on random packets
+    /// of every sign pattern, with origins inside, outside and on the boxes.
+    #[test]
+    fn interval_node_test_matches_the_four_corner_bounds() {
+        use crate::render::sampler::Sampler;
+        let mut s = Sampler::new(3, 0, 0, 0);
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * s.next_1d();
+        let mut checked = 0;
+        for k in 0..2000 {
+            let signs = k % 8;
+            let base = Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0));
+            let spread = if k % 3 == 0 { 0.0 } else { u(0.0, 1.0) };
+            let rays: Vec<Ray> = (0..PACKET)
+                .map(|_| {
+                    let o = base + spread * Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+                    let d: [f32; 3] = std::array::from_fn(|a| {
+                        let m = u(1e-3, 1.0);
+                        if signs >> a & 1 == 1 { -m } else { m }
+                    });
+                    Ray::new(o, Vec3::from(d), 0.0, f32::INFINITY)
+                })
+                .collect();
+            let p = Packet::new(&rays).expect("one sign per axis");
+            let mut node = EMPTY_NODE;
+            for i in 0..7 {
+                for a in 0..3 {
+                    let (c, h) = (u(-2.5, 2.5), u(0.0, 1.0));
+                    // Some boxes have a face exactly at the base origin.
+                    let lo = if i == 3 { base[a] } else { c - h };
+                    node.bounds[2 * a][i] = lo;
+                    node.bounds[2 * a + 1][i] = lo + 2.0 * h;
+                }
+            }
+            let (olo, ohi): (Vec<f32>, Vec<f32>) = (0..3).map(|a| min_max16(&p.o[a])).unzip();
+            let tmax = u(0.5, 8.0);
+            let mut want_tn = [0.0f32; 8];
+            let mut want = 0u32;
+            for i in 0..8 {
+                let (mut t0, mut t1) = (p.tmin_lo, tmax);
+                for a in 0..3 {
+                    let (bn, bf) = (node.bounds[p.near[a]][i], node.bounds[p.far[a]][i]);
+                    let (r0, r1) = (p.rlo[a], p.rhi[a]);
+                    let (n0, n1) = (bn - ohi[a], bn - olo[a]);
+                    let (f0, f1) = (bf - ohi[a], bf - olo[a]);
+                    let tn = (n0 * r0).min(n0 * r1).min(n1 * r0).min(n1 * r1);
+                    let tf = (f0 * r0).max(f0 * r1).max(f1 * r0).max(f1 * r1);
+                    t0 = t0.max(tn);
+                    t1 = t1.min(tf);
+                }
+                want_tn[i] = t0;
+                want |= ((t0 <= t1 * ROBUST_FAR) as u32) << i;
+            }
+            let mut got_tn = [0.0f32; 8];
+            let got = test_node_interval(&node, &p, tmax, &mut got_tn);
+            assert_eq!(got, want, "packet {k}");
+            for i in 0..8 {
+                if want >> i & 1 == 1 {
+                    assert_eq!(got_tn[i], want_tn[i], "packet {k}, child {i}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1000, "too few children entered: {checked}");
     }
 
     /// The AVX-512, AVX2-only and portable paths (single rays, packets,
