@@ -805,38 +805,27 @@ impl<'a> Packet<'a> {
         let mut o = [[0.0; PACKET]; 3];
         let mut d = [[0.0; PACKET]; 3];
         let mut tmin = [f32::INFINITY; PACKET];
-        for j in 0..PACKET {
-            let ray = &rays[if j < n { j } else { 0 }];
-            for a in 0..3 {
-                o[a][j] = ray.o[a];
-                d[a][j] = ray.d[a];
-            }
-            if j < n {
-                tmin[j] = ray.tmin;
-            }
-        }
-        // As `RayPre::new`, so the per-ray filter computes the same bits.
-        let mut rdir = [[0.0; PACKET]; 3];
+        rays_to_soa(rays, &mut o, &mut d, &mut tmin);
+        // As `RayPre::new`, so the per-ray filter computes the same bits. A
+        // lane loop per row (no sign count in it, no loop over axes around
+        // it), so it compiles to one 16-lane division per axis.
+        let rdir = [rcp_row(&d[0]), rcp_row(&d[1]), rcp_row(&d[2])];
         let (mut near, mut far) = ([0; 3], [0; 3]);
         let (mut onear, mut ofar, mut rlo, mut rhi) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for a in 0..3 {
-            let mut negs = 0;
-            for j in 0..PACKET {
-                rdir[a][j] = finite_rcp(d[a][j]);
-                negs += (rdir[a][j] < 0.0) as u32;
-            }
-            // One sign per axis, or no packet (the rows chosen by `RayPre`).
-            if negs != 0 && negs != PACKET as u32 {
+            (rlo[a], rhi[a]) = min_max16(&rdir[a]);
+            // One sign per axis, or no packet (the rows chosen by `RayPre`);
+            // the reciprocals are never zero, so the extremes tell.
+            let neg = rhi[a] < 0.0;
+            if neg != (rlo[a] < 0.0) {
                 return None;
             }
-            let neg = negs != 0;
             near[a] = 2 * a + neg as usize;
             far[a] = 2 * a + 1 - neg as usize;
             let (olo, ohi) = min_max16(&o[a]);
             // Near plane minus origin is smallest from the far side of the
             // origin box, which is the high side for positive directions.
             (onear[a], ofar[a]) = if neg { (olo, ohi) } else { (ohi, olo) };
-            (rlo[a], rhi[a]) = min_max16(&rdir[a]);
         }
         let tmin_lo = min_max16(&tmin).0;
         Some(Packet { n, rays, o, d, rdir, tmin, onear, ofar, rlo, rhi, tmin_lo, near, far })
@@ -883,6 +872,42 @@ impl<'a> Packet<'a> {
     }
 }
 
+/// The rays' origins, directions and `tmin` as SoA rows (lanes past the
+/// last ray repeat ray 0, with `tmin = inf`). Kept out of line and compiled
+/// without AVX2 on purpose: inlined into the AVX-512 `Packet::new` this loop
+/// became seven 16-lane gathers, which a same-run profile showed stalling
+/// (half of `Packet::new`'s samples on the first gather's result); plain
+/// scalar moves are cheaper.
+#[inline(never)]
+fn rays_to_soa(
+    rays: &[Ray],
+    o: &mut [[f32; PACKET]; 3],
+    d: &mut [[f32; PACKET]; 3],
+    tmin: &mut [f32; PACKET],
+) {
+    let n = rays.len();
+    for j in 0..PACKET {
+        let ray = &rays[if j < n { j } else { 0 }];
+        for a in 0..3 {
+            o[a][j] = ray.o[a];
+            d[a][j] = ray.d[a];
+        }
+        if j < n {
+            tmin[j] = ray.tmin;
+        }
+    }
+}
+
+/// [`finite_rcp`] of 16 lanes.
+#[inline(always)]
+fn rcp_row(d: &[f32; PACKET]) -> [f32; PACKET] {
+    let mut r = [0.0; PACKET];
+    for (r, &d) in r.iter_mut().zip(d) {
+        *r = finite_rcp(d);
+    }
+    r
+}
+
 /// Minimum and maximum of 16 lanes as a halving tree of lane-wise selects
 /// (which compiles to SIMD, unlike a fold of `f32::min`); the lanes hold no
 /// NaN.
@@ -913,10 +938,24 @@ impl Packet<'_> {
     /// as in [`RayShear::new`], one SIMD lane per ray.
     #[inline(always)]
     fn shear(&self) -> Option<PacketShear> {
-        let k = permutation(self.rays[0].d);
-        if self.rays[1..].iter().any(|r| permutation(r.d) != k) {
+        // `permutation` of every lane, on the SoA rows: the largest |d| axis
+        // per lane (as in `permutation`), then the sign of d along it; lanes
+        // past the last ray repeat ray 0.
+        let mut kz = [0u32; PACKET];
+        for (j, kz) in kz.iter_mut().enumerate() {
+            let (x, y, z) = (self.d[0][j].abs(), self.d[1][j].abs(), self.d[2][j].abs());
+            let x_max = ((x > y) & (x > z)) as u32;
+            *kz = (1 - x_max) * (2 - (y > z) as u32);
+        }
+        if kz.iter().fold(0, |m, &k| m | (k ^ kz[0])) != 0 {
             return None;
         }
+        let negs = self.d[kz[0] as usize].iter().fold(0, |m, &v| m + (v < 0.0) as u32);
+        if negs != 0 && negs != PACKET as u32 {
+            return None;
+        }
+        let k = permutation(self.rays[0].d);
+        debug_assert!(self.rays.iter().all(|r| permutation(r.d) == k));
         let [kx, ky, kz] = k;
         let (dx, dy, dz) = (&self.d[kx], &self.d[ky], &self.d[kz]);
         let mut s = [[0.0; PACKET]; 3];
