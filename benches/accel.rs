@@ -11,7 +11,8 @@
 //! `cargo bench --bench accel` (ours vs obvhs's shipped CWBVH traversal);
 //! `cargo bench --features embree --bench accel` adds Embree 3.
 //! `LOFT_BENCH_SCENES=B` restricts the scenes (A = 1M, B = 100k, C = cube,
-//! T = tea set).
+//! T = tea set, K = a 25-primitive Cornell box, for the renderer's scattered
+//! rays on a tiny tree).
 
 use std::time::Duration;
 
@@ -203,8 +204,55 @@ fn native_cube() -> Option<Accel> {
     Accel::build_scene(&[], Default::default(), &[m], Backend::EmbreeSubdiv).ok()
 }
 
-const SCENES: [(&str, char); 4] =
-    [("A_torus_1M", 'A'), ("B_torus_100k", 'B'), ("C_creased_cube_L5", 'C'), ("T_teaset", 'T')];
+const SCENES: [(&str, char); 5] = [
+    ("A_torus_1M", 'A'),
+    ("B_torus_100k", 'B'),
+    ("C_creased_cube_L5", 'C'),
+    ("T_teaset", 'T'),
+    ("K_cornell_box", 'K'),
+];
+
+/// A Cornell-box-like room in the torus's bounds: five walls (open at +z,
+/// towards the camera), a small quad light under the ceiling, a box turned
+/// about y and a sphere; 25 primitives. The renderer's continuation and
+/// shadow rays on such a tiny tree are single rays or scattered streams.
+fn cornell_box() -> Vec<Primitive> {
+    let mut prims = Vec::new();
+    let mut quad = |c: Vec3, u: Vec3, v: Vec3| {
+        let p = [c - u - v, c + u - v, c + u + v, c - u + v];
+        prims.push(Primitive::Triangle([p[0], p[1], p[2]]));
+        prims.push(Primitive::Triangle([p[0], p[2], p[3]]));
+    };
+    let (x, y, z) = (Vec3::X, Vec3::Y, Vec3::Z);
+    quad(-y, x, z); // floor
+    quad(y, x, z); // ceiling
+    quad(-z, x, y); // back
+    quad(-x, y, z); // left
+    quad(x, y, z); // right
+    quad(0.99 * y, 0.25 * x, 0.25 * z); // light
+    // A box of half-size 0.3 turned 17 degrees about y.
+    let (s, c) = 17f32.to_radians().sin_cos();
+    let (bx, bz) = (0.3 * Vec3::new(c, 0.0, -s), 0.3 * Vec3::new(s, 0.0, c));
+    let by = 0.3 * y;
+    let centre = Vec3::new(0.35, -0.7, 0.2);
+    for (n, u, v) in [(bx, by, bz), (by, bx, bz), (bz, bx, by)] {
+        quad(centre + n, u, v);
+        quad(centre - n, u, v);
+    }
+    prims.push(Primitive::Sphere { center: Vec3::new(-0.4, -0.6, -0.2), radius: 0.4 });
+    // Into the torus's bounds: radius 1.35 about the origin.
+    let k = 1.35 / 3f32.sqrt();
+    prims
+        .into_iter()
+        .map(|p| match p {
+            Primitive::Triangle(t) => Primitive::Triangle(t.map(|q| q * k)),
+            Primitive::Sphere { center, radius } => {
+                Primitive::Sphere { center: center * k, radius: radius * k }
+            }
+            other => other,
+        })
+        .collect()
+}
 
 /// The triangles of scene `tag`.
 fn scene(tag: char) -> Vec<Primitive> {
@@ -213,6 +261,7 @@ fn scene(tag: char) -> Vec<Primitive> {
     match tag {
         'A' => return bumpy_torus(1000, 500),
         'B' => return bumpy_torus(316, 158),
+        'K' => return cornell_box(),
         'C' => {
             let path = root.join("tests/data/subdiv/cages/catmark_cube_creases_mixed.obj");
             let cage = load_cage(&path, Scheme::Catmark).expect("bundled cage");
@@ -245,7 +294,7 @@ fn variants<'a>(accels: &'a [(&'static str, Accel)]) -> Vec<(&'static str, &'a A
 }
 
 fn main() {
-    let which = std::env::var("LOFT_BENCH_SCENES").unwrap_or_else(|_| "ABCT".into());
+    let which = std::env::var("LOFT_BENCH_SCENES").unwrap_or_else(|_| "ABCTK".into());
     if let Some(rounds) = std::env::var("LOFT_BENCH_CPU").ok().and_then(|r| r.parse().ok()) {
         cpu_table(rounds, &which);
         return;

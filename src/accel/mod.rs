@@ -332,12 +332,21 @@ impl Accel {
     /// Closest hits of many rays (`out[i]` for `rays[i]`), traced as
     /// packets of 16 consecutive rays: order rays so that neighbours are
     /// alike (camera rays in 4×4 tiles, shadow rays from them). Our kernel
-    /// falls back to single rays for packets whose direction signs differ;
-    /// Embree uses `rtcIntersect16`, with its coherent-rays flag if
-    /// `coherent`. Same results as [`Accel::intersect`] per ray.
+    /// traces packets only if `coherent`, and falls back to single rays for
+    /// packets whose direction signs differ; scattered rays
+    /// (`coherent = false`) go one by one, which beat 16-ray packets on
+    /// bounce and shadow rays in every same-run measurement. Embree uses
+    /// `rtcIntersect16`, with its coherent-rays flag if `coherent`. Same
+    /// results as [`Accel::intersect`] per ray.
     pub fn intersect_stream(&self, rays: &[Ray], coherent: bool, out: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), out.len());
         if let Inner::Wide(w) = &self.inner {
+            if !coherent {
+                for (r, o) in rays.iter().zip(out.iter_mut()) {
+                    *o = w.intersect(r);
+                }
+                return;
+            }
             let n = traverse::PACKET;
             for (r, o) in rays.chunks(n).zip(out.chunks_mut(n)) {
                 w.intersect_packet(r, o);
@@ -362,6 +371,12 @@ impl Accel {
     pub fn occluded_stream(&self, rays: &[Ray], coherent: bool, out: &mut [bool]) {
         assert_eq!(rays.len(), out.len());
         if let Inner::Wide(w) = &self.inner {
+            if !coherent {
+                for (r, o) in rays.iter().zip(out.iter_mut()) {
+                    *o = w.occluded(r);
+                }
+                return;
+            }
             let n = traverse::PACKET;
             for (r, o) in rays.chunks(n).zip(out.chunks_mut(n)) {
                 w.occluded_packet(r, o);
@@ -632,16 +647,19 @@ mod traverse_tests {
         let mut packets = 0;
         // Camera tiles (mostly one packet each), bounces (signs differ:
         // single-ray fallback), shadow rays (origins differ).
+        // Each traced as packets (coherent) and as scattered rays.
         for rays in [&sets.camera, &sets.bounce, &sets.shadow] {
-            let mut out = vec![None; rays.len()];
-            a.intersect_stream(rays, true, &mut out);
-            let mut occ = vec![false; rays.len()];
-            a.occluded_stream(rays, true, &mut occ);
-            for ((ray, h), o) in rays.iter().zip(&out).zip(&occ) {
-                assert_eq!(*h, a.intersect(ray), "{ray:?}");
-                assert_eq!(*o, a.occluded(ray), "{ray:?}");
+            for coherent in [true, false] {
+                let mut out = vec![None; rays.len()];
+                a.intersect_stream(rays, coherent, &mut out);
+                let mut occ = vec![false; rays.len()];
+                a.occluded_stream(rays, coherent, &mut occ);
+                for ((ray, h), o) in rays.iter().zip(&out).zip(&occ) {
+                    assert_eq!(*h, a.intersect(ray), "{ray:?}");
+                    assert_eq!(*o, a.occluded(ray), "{ray:?}");
+                }
+                packets += coherent as usize * out.len();
             }
-            packets += out.len();
         }
         assert!(packets > 100_000);
     }
