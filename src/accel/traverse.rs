@@ -622,6 +622,7 @@ impl WideBvh {
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test(node, r, best.t, &mut tn);
                 if mask != 0 {
+                    self.prefetch_leaves(node, mask);
                     let first = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     if mask == 0 {
@@ -692,6 +693,7 @@ impl WideBvh {
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test(node, r, tmax, &mut tn);
                 if mask != 0 {
+                    self.prefetch_leaves(node, mask);
                     let first = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     while mask != 0 {
@@ -715,6 +717,36 @@ impl WideBvh {
             // SAFETY: entries below `sp` were written above.
             cur = unsafe { stack.get_unchecked(sp).assume_init() } as u32;
         }
+    }
+
+    /// Prefetches the first triangle block of every triangle leaf among
+    /// the children in `mask`, so that the cache misses of the leaves a ray
+    /// enters overlap instead of coming one after another when it gets
+    /// there (a leaf block is 160 bytes: three or four cache lines).
+    #[inline(always)]
+    fn prefetch_leaves(&self, node: &Node8, mask: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let leaves = node
+                .child
+                .iter()
+                .enumerate()
+                .fold(0u32, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
+            for i in Bits(mask & leaves) {
+                let start = (node.child[i] & TRI_START_MASK) as usize;
+                let p = self.tris.as_ptr().wrapping_add(start) as *const i8;
+                // SAFETY: prefetches never fault; `start` indexes `tris`.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(p);
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(128));
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(159));
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (node, mask);
     }
 
     #[inline(always)]
@@ -1554,6 +1586,7 @@ mod tests {
     /// the least (greatest) of all four corner products, on random packets
     /// of every sign pattern, with origins inside, outside and on the boxes.
     #[test]
+    #[allow(clippy::needless_range_loop)] // lane loops
     fn interval_node_test_matches_the_four_corner_bounds() {
         use crate::render::sampler::Sampler;
         let mut s = Sampler::new(3, 0, 0, 0);
