@@ -128,6 +128,7 @@ struct RayPre {
 }
 
 impl RayPre {
+    #[inline(always)]
     fn new(ray: &Ray) -> RayPre {
         let shear = RayShear::new(ray);
         let (k, s) = shear.axes();
@@ -534,18 +535,12 @@ impl WideBvh {
         if self.nodes.is_empty() {
             return None;
         }
-        let r = RayPre::new(ray);
-        let mut best = Best { t: ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| {
-            #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
-                unsafe { self.closest_avx2(&r, &mut best, stack) };
-                return;
-            }
-            self.closest_portable(&r, &mut best, stack);
-        });
-        (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU has AVX2 (checked at build).
+            return unsafe { self.intersect_avx2(ray) };
+        }
+        self.intersect_with(ray, test_node_portable)
     }
 
     /// Whether anything lies on the ray within `[ray.tmin, ray.tmax)`.
@@ -553,46 +548,59 @@ impl WideBvh {
         if self.nodes.is_empty() {
             return false;
         }
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: the CPU has AVX2 (checked at build).
+            return unsafe { self.occluded_avx2(ray) };
+        }
+        self.occluded_with(ray, test_node_portable)
+    }
+
+    /// [`WideBvh::intersect`] on AVX2: the per-ray setup, the traversal and
+    /// the leaf tests compiled into one function.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
+        self.intersect_with(ray, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
+        self.occluded_with(ray, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+    }
+
+    #[inline(always)]
+    fn intersect_with(
+        &self,
+        ray: &Ray,
+        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+    ) -> Option<Hit> {
         let r = RayPre::new(ray);
-        self.with_stack(|stack| {
-            #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
-                return unsafe { self.occluded_avx2(&r, stack) };
-            }
-            self.occluded_portable(&r, stack)
-        })
+        let mut best = Best { t: ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
+        self.with_stack(|stack| self.closest_generic(&r, &mut best, stack, test));
+        (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
+    }
+
+    #[inline(always)]
+    fn occluded_with(&self, ray: &Ray, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
+        let r = RayPre::new(ray);
+        self.with_stack(|stack| self.occluded_generic(&r, stack, test))
     }
 
     #[inline(always)]
     fn with_stack<R>(&self, f: impl FnOnce(&mut [MaybeUninit<u64>]) -> R) -> R {
-        if self.stack_need <= STACK_SIZE {
-            let mut stack = [MaybeUninit::<u64>::uninit(); STACK_SIZE];
-            f(&mut stack)
+        // One call of `f`, so that it is inlined here rather than outlined
+        // as a closure called from two places.
+        let mut fixed = [MaybeUninit::<u64>::uninit(); STACK_SIZE];
+        let mut heap = Vec::new();
+        let stack: &mut [MaybeUninit<u64>] = if self.stack_need <= STACK_SIZE {
+            &mut fixed
         } else {
-            let mut stack = vec![MaybeUninit::<u64>::uninit(); self.stack_need];
-            f(&mut stack)
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn closest_avx2(&self, r: &RayPre, best: &mut Best, stack: &mut [MaybeUninit<u64>]) {
-        self.closest_generic(r, best, stack, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
-    }
-
-    fn closest_portable(&self, r: &RayPre, best: &mut Best, stack: &mut [MaybeUninit<u64>]) {
-        self.closest_generic(r, best, stack, test_node_portable)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn occluded_avx2(&self, r: &RayPre, stack: &mut [MaybeUninit<u64>]) -> bool {
-        self.occluded_generic(r, stack, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
-    }
-
-    fn occluded_portable(&self, r: &RayPre, stack: &mut [MaybeUninit<u64>]) -> bool {
-        self.occluded_generic(r, stack, test_node_portable)
+            heap.resize(self.stack_need, MaybeUninit::uninit());
+            &mut heap
+        };
+        f(stack)
     }
 
     /// Front-to-back traversal. Stack entries are `tnear bits << 32 | node`;
@@ -614,6 +622,7 @@ impl WideBvh {
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test(node, r, best.t, &mut tn);
                 if mask != 0 {
+                    self.prefetch_leaves(node, mask);
                     let first = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     if mask == 0 {
@@ -684,6 +693,7 @@ impl WideBvh {
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test(node, r, tmax, &mut tn);
                 if mask != 0 {
+                    self.prefetch_leaves(node, mask);
                     let first = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     while mask != 0 {
@@ -707,6 +717,36 @@ impl WideBvh {
             // SAFETY: entries below `sp` were written above.
             cur = unsafe { stack.get_unchecked(sp).assume_init() } as u32;
         }
+    }
+
+    /// Prefetches the first triangle block of every triangle leaf among
+    /// the children in `mask`, so that the cache misses of the leaves a ray
+    /// enters overlap instead of coming one after another when it gets
+    /// there (a leaf block is 160 bytes: three or four cache lines).
+    #[inline(always)]
+    fn prefetch_leaves(&self, node: &Node8, mask: u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            let leaves = node
+                .child
+                .iter()
+                .enumerate()
+                .fold(0u32, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
+            for i in Bits(mask & leaves) {
+                let start = (node.child[i] & TRI_START_MASK) as usize;
+                let p = self.tris.as_ptr().wrapping_add(start) as *const i8;
+                // SAFETY: prefetches never fault; `start` indexes `tris`.
+                unsafe {
+                    _mm_prefetch::<_MM_HINT_T0>(p);
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(128));
+                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(159));
+                }
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (node, mask);
     }
 
     #[inline(always)]
@@ -772,9 +812,12 @@ struct Packet<'a> {
     d: [[f32; PACKET]; 3],
     rdir: [[f32; PACKET]; 3],
     tmin: [f32; PACKET],
-    /// Interval bounds over the packet.
-    olo: [f32; 3],
-    ohi: [f32; 3],
+    /// Interval bounds over the packet: per axis, the origin bound that
+    /// gives the smallest distance to the near plane (`onear`) and the
+    /// largest to the far plane (`ofar`), and the reciprocal directions'
+    /// range `[rlo, rhi]` (one sign per axis).
+    onear: [f32; 3],
+    ofar: [f32; 3],
     rlo: [f32; 3],
     rhi: [f32; 3],
     tmin_lo: f32,
@@ -794,38 +837,30 @@ impl<'a> Packet<'a> {
         let mut o = [[0.0; PACKET]; 3];
         let mut d = [[0.0; PACKET]; 3];
         let mut tmin = [f32::INFINITY; PACKET];
-        for j in 0..PACKET {
-            let ray = &rays[if j < n { j } else { 0 }];
-            for a in 0..3 {
-                o[a][j] = ray.o[a];
-                d[a][j] = ray.d[a];
-            }
-            if j < n {
-                tmin[j] = ray.tmin;
-            }
-        }
-        // As `RayPre::new`, so the per-ray filter computes the same bits.
-        let mut rdir = [[0.0; PACKET]; 3];
+        rays_to_soa(rays, &mut o, &mut d, &mut tmin);
+        // As `RayPre::new`, so the per-ray filter computes the same bits. A
+        // lane loop per row (no sign count in it, no loop over axes around
+        // it), so it compiles to one 16-lane division per axis.
+        let rdir = [rcp_row(&d[0]), rcp_row(&d[1]), rcp_row(&d[2])];
         let (mut near, mut far) = ([0; 3], [0; 3]);
-        let (mut olo, mut ohi, mut rlo, mut rhi) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+        let (mut onear, mut ofar, mut rlo, mut rhi) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for a in 0..3 {
-            let mut negs = 0;
-            for j in 0..PACKET {
-                rdir[a][j] = finite_rcp(d[a][j]);
-                negs += (rdir[a][j] < 0.0) as u32;
-            }
-            // One sign per axis, or no packet (the rows chosen by `RayPre`).
-            if negs != 0 && negs != PACKET as u32 {
+            (rlo[a], rhi[a]) = min_max16(&rdir[a]);
+            // One sign per axis, or no packet (the rows chosen by `RayPre`);
+            // the reciprocals are never zero, so the extremes tell.
+            let neg = rhi[a] < 0.0;
+            if neg != (rlo[a] < 0.0) {
                 return None;
             }
-            let neg = negs != 0;
             near[a] = 2 * a + neg as usize;
             far[a] = 2 * a + 1 - neg as usize;
-            (olo[a], ohi[a]) = min_max16(&o[a]);
-            (rlo[a], rhi[a]) = min_max16(&rdir[a]);
+            let (olo, ohi) = min_max16(&o[a]);
+            // Near plane minus origin is smallest from the far side of the
+            // origin box, which is the high side for positive directions.
+            (onear[a], ofar[a]) = if neg { (olo, ohi) } else { (ohi, olo) };
         }
         let tmin_lo = min_max16(&tmin).0;
-        Some(Packet { n, rays, o, d, rdir, tmin, olo, ohi, rlo, rhi, tmin_lo, near, far })
+        Some(Packet { n, rays, o, d, rdir, tmin, onear, ofar, rlo, rhi, tmin_lo, near, far })
     }
 
     /// [`Packet::new`] compiled for AVX-512.
@@ -869,6 +904,42 @@ impl<'a> Packet<'a> {
     }
 }
 
+/// The rays' origins, directions and `tmin` as SoA rows (lanes past the
+/// last ray repeat ray 0, with `tmin = inf`). Kept out of line and compiled
+/// without AVX2 on purpose: inlined into the AVX-512 `Packet::new` this loop
+/// became seven 16-lane gathers, which a same-run profile showed stalling
+/// (half of `Packet::new`'s samples on the first gather's result); plain
+/// scalar moves are cheaper.
+#[inline(never)]
+fn rays_to_soa(
+    rays: &[Ray],
+    o: &mut [[f32; PACKET]; 3],
+    d: &mut [[f32; PACKET]; 3],
+    tmin: &mut [f32; PACKET],
+) {
+    let n = rays.len();
+    for j in 0..PACKET {
+        let ray = &rays[if j < n { j } else { 0 }];
+        for a in 0..3 {
+            o[a][j] = ray.o[a];
+            d[a][j] = ray.d[a];
+        }
+        if j < n {
+            tmin[j] = ray.tmin;
+        }
+    }
+}
+
+/// [`finite_rcp`] of 16 lanes.
+#[inline(always)]
+fn rcp_row(d: &[f32; PACKET]) -> [f32; PACKET] {
+    let mut r = [0.0; PACKET];
+    for (r, &d) in r.iter_mut().zip(d) {
+        *r = finite_rcp(d);
+    }
+    r
+}
+
 /// Minimum and maximum of 16 lanes as a halving tree of lane-wise selects
 /// (which compiles to SIMD, unlike a fold of `f32::min`); the lanes hold no
 /// NaN.
@@ -899,10 +970,24 @@ impl Packet<'_> {
     /// as in [`RayShear::new`], one SIMD lane per ray.
     #[inline(always)]
     fn shear(&self) -> Option<PacketShear> {
-        let k = permutation(self.rays[0].d);
-        if self.rays[1..].iter().any(|r| permutation(r.d) != k) {
+        // `permutation` of every lane, on the SoA rows: the largest |d| axis
+        // per lane (as in `permutation`), then the sign of d along it; lanes
+        // past the last ray repeat ray 0.
+        let mut kz = [0u32; PACKET];
+        for (j, kz) in kz.iter_mut().enumerate() {
+            let (x, y, z) = (self.d[0][j].abs(), self.d[1][j].abs(), self.d[2][j].abs());
+            let x_max = ((x > y) & (x > z)) as u32;
+            *kz = (1 - x_max) * (2 - (y > z) as u32);
+        }
+        if kz.iter().fold(0, |m, &k| m | (k ^ kz[0])) != 0 {
             return None;
         }
+        let negs = self.d[kz[0] as usize].iter().fold(0, |m, &v| m + (v < 0.0) as u32);
+        if negs != 0 && negs != PACKET as u32 {
+            return None;
+        }
+        let k = permutation(self.rays[0].d);
+        debug_assert!(self.rays.iter().all(|r| permutation(r.d) == k));
         let [kx, ky, kz] = k;
         let (dx, dy, dz) = (&self.d[kx], &self.d[ky], &self.d[kz]);
         let mut s = [[0.0; PACKET]; 3];
@@ -1059,9 +1144,15 @@ impl Iterator for Bits {
 }
 
 /// Interval node test: a child is entered if any ray of the packet may hit
-/// its box. Rounding is monotone, so the interval products bound every
-/// ray's own computed slab distances, and the single-ray robustness margin
-/// carries over.
+/// its box. Per axis the entry distance is bounded below by the least of the
+/// products `(b - o) * r` over the origin and reciprocal-direction
+/// intervals, and the exit distance above by the greatest. As `r` has one
+/// sign per axis, the extreme `b - o` is known (`Packet::onear`, `ofar`) and
+/// only the sign of that difference picks the end of `[rlo, rhi]`: one
+/// product per plane instead of the least or greatest of four, and the same
+/// value, since rounding is monotone. So the interval bounds every ray's own
+/// computed slab distances, and the single-ray robustness margin carries
+/// over.
 #[allow(clippy::needless_range_loop)] // lane loops
 #[inline(always)]
 fn test_node_interval(n: &Node8, p: &Packet, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
@@ -1070,12 +1161,15 @@ fn test_node_interval(n: &Node8, p: &Packet, tmax: f32, tnear: &mut [f32; 8]) ->
         let mut t0 = p.tmin_lo;
         let mut t1 = tmax;
         for a in 0..3 {
-            let (bn, bf) = (n.bounds[p.near[a]][i], n.bounds[p.far[a]][i]);
-            let (n0, n1) = (bn - p.ohi[a], bn - p.olo[a]);
-            let (f0, f1) = (bf - p.ohi[a], bf - p.olo[a]);
             let (r0, r1) = (p.rlo[a], p.rhi[a]);
-            let tn = (n0 * r0).min(n0 * r1).min(n1 * r0).min(n1 * r1);
-            let tf = (f0 * r0).max(f0 * r1).max(f1 * r0).max(f1 * r1);
+            // Least of (bn - o) * r: with bn - onear ≥ 0 the smallest
+            // reciprocal (r > 0: the smallest positive; r < 0: the most
+            // negative, with bn - onear the largest difference), else the
+            // largest. Greatest of (bf - o) * r: the other way round.
+            let xn = n.bounds[p.near[a]][i] - p.onear[a];
+            let xf = n.bounds[p.far[a]][i] - p.ofar[a];
+            let tn = xn * if xn >= 0.0 { r0 } else { r1 };
+            let tf = xf * if xf >= 0.0 { r1 } else { r0 };
             t0 = if tn > t0 { tn } else { t0 };
             t1 = if tf < t1 { tf } else { t1 };
         }
@@ -1485,6 +1579,74 @@ mod tests {
         for threads in [2, 3, 8] {
             assert!(key(&build(threads)) == one, "the tree differs with {threads} threads");
         }
+    }
+
+    /// The interval node test picks one corner of the origin × reciprocal
+    /// box per plane; it must give the same mask and entry distances as
+    /// the least (greatest) of all four corner products, on random packets
+    /// of every sign pattern, with origins inside, outside and on the boxes.
+    #[test]
+    #[allow(clippy::needless_range_loop)] // lane loops
+    fn interval_node_test_matches_the_four_corner_bounds() {
+        use crate::render::sampler::Sampler;
+        let mut s = Sampler::new(3, 0, 0, 0);
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * s.next_1d();
+        let mut checked = 0;
+        for k in 0..2000 {
+            let signs = k % 8;
+            let base = Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0));
+            let spread = if k % 3 == 0 { 0.0 } else { u(0.0, 1.0) };
+            let rays: Vec<Ray> = (0..PACKET)
+                .map(|_| {
+                    let o = base + spread * Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+                    let d: [f32; 3] = std::array::from_fn(|a| {
+                        let m = u(1e-3, 1.0);
+                        if signs >> a & 1 == 1 { -m } else { m }
+                    });
+                    Ray::new(o, Vec3::from(d), 0.0, f32::INFINITY)
+                })
+                .collect();
+            let p = Packet::new(&rays).expect("one sign per axis");
+            let mut node = EMPTY_NODE;
+            for i in 0..7 {
+                for a in 0..3 {
+                    let (c, h) = (u(-2.5, 2.5), u(0.0, 1.0));
+                    // Some boxes have a face exactly at the base origin.
+                    let lo = if i == 3 { base[a] } else { c - h };
+                    node.bounds[2 * a][i] = lo;
+                    node.bounds[2 * a + 1][i] = lo + 2.0 * h;
+                }
+            }
+            let (olo, ohi): (Vec<f32>, Vec<f32>) = (0..3).map(|a| min_max16(&p.o[a])).unzip();
+            let tmax = u(0.5, 8.0);
+            let mut want_tn = [0.0f32; 8];
+            let mut want = 0u32;
+            for i in 0..8 {
+                let (mut t0, mut t1) = (p.tmin_lo, tmax);
+                for a in 0..3 {
+                    let (bn, bf) = (node.bounds[p.near[a]][i], node.bounds[p.far[a]][i]);
+                    let (r0, r1) = (p.rlo[a], p.rhi[a]);
+                    let (n0, n1) = (bn - ohi[a], bn - olo[a]);
+                    let (f0, f1) = (bf - ohi[a], bf - olo[a]);
+                    let tn = (n0 * r0).min(n0 * r1).min(n1 * r0).min(n1 * r1);
+                    let tf = (f0 * r0).max(f0 * r1).max(f1 * r0).max(f1 * r1);
+                    t0 = t0.max(tn);
+                    t1 = t1.min(tf);
+                }
+                want_tn[i] = t0;
+                want |= ((t0 <= t1 * ROBUST_FAR) as u32) << i;
+            }
+            let mut got_tn = [0.0f32; 8];
+            let got = test_node_interval(&node, &p, tmax, &mut got_tn);
+            assert_eq!(got, want, "packet {k}");
+            for i in 0..8 {
+                if want >> i & 1 == 1 {
+                    assert_eq!(got_tn[i], want_tn[i], "packet {k}, child {i}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 1000, "too few children entered: {checked}");
     }
 
     /// The AVX-512, AVX2-only and portable paths (single rays, packets,
