@@ -21,7 +21,7 @@ use crate::render::IntegratorSettings;
 use crate::render::camera::{Camera, RayGenerator};
 use crate::render::film::{Film, FilmSettings, Layer, PixelFormat, Rfilter};
 use crate::render::sampler::Sampler;
-use crate::render::world::{SurfaceInteraction, World};
+use crate::render::world::{EmitterSample, SurfaceInteraction, World};
 
 /// Which extra layers to write.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -113,6 +113,15 @@ struct SampleResult {
     first: FirstHit,
 }
 
+/// A vertex being shaded: its path, its BSDF and the direction toward
+/// the previous vertex in the shading frame.
+#[derive(Clone, Copy, Debug)]
+struct Shade {
+    path: u32,
+    bsdf: u32,
+    wo: Vec3,
+}
+
 /// Reusable buffers of [`trace_batch`].
 #[derive(Default)]
 struct Batch {
@@ -121,6 +130,16 @@ struct Batch {
     hits: Vec<Option<Hit>>,
     /// Indices of paths with a vertex to shade.
     active: Vec<u32>,
+    /// The vertices shaded this step and their random numbers.
+    shade: Vec<Shade>,
+    shade_u: Vec<[f32; 6]>,
+    /// The vertices (indices into `shade`) that sample an emitter, their
+    /// points, random numbers and samples.
+    emit: Vec<u32>,
+    emit_p: Vec<Vec3>,
+    emit_u1: Vec<f32>,
+    emit_u2: Vec<Vec2>,
+    emit_es: Vec<Option<EmitterSample>>,
     /// Indices of paths with a continuation ray, and their rays.
     next: Vec<u32>,
     /// Shadow rays: path, ray, and the contribution if unoccluded.
@@ -217,56 +236,89 @@ fn trace_batch(
     }
 
     while !batch.active.is_empty() {
-        // Shading: emitter and BSDF sampling at every live vertex
-        batch.next.clear();
-        batch.shadow_paths.clear();
-        batch.shadow_rays.clear();
-        batch.shadow_values.clear();
+        // Shading, in short loops over the live vertices so that the
+        // latency chains (sqrt, division) of neighbouring paths overlap.
+        // Vertices to shade, their random numbers (drawn in the order a
+        // path traced alone draws them: emitter 1d + 2d, then BSDF 1d +
+        // 2d, also for delta BSDFs) and their BSDFs.
+        batch.shade.clear();
+        batch.shade_u.clear();
         for &j in &batch.active {
             let path = &mut batch.paths[j as usize];
             let Some(si) = path.si.as_ref() else { continue };
             if path.depth >= max_depth {
                 continue;
             }
-            let bsdf = &world.bsdfs[world.shapes[si.shape as usize].bsdf as usize];
-            let wo = si.frame.to_local(-path.ray.d.normalize());
+            let smp = &mut path.smp;
+            let u =
+                [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
+            batch.shade.push(Shade {
+                path: j,
+                bsdf: world.shapes[si.shape as usize].bsdf,
+                wo: si.frame.to_local(-path.ray.d.normalize()),
+            });
+            batch.shade_u.push(u);
+        }
 
-            // Emitter sampling
-            if !bsdf.is_delta() {
-                let u1 = path.smp.next_1d();
-                let u2 = path.smp.next_2d();
-                if let Some(es) = world.sample_emitter(si.p, u1, u2) {
-                    let wi = si.frame.to_local(es.wi);
-                    let f = bsdf.eval(wo, wi, si.uv);
-                    if f != Vec3::ZERO {
-                        let w = if es.delta { 1.0 } else { mis_weight(es.pdf, bsdf.pdf(wo, wi, si.uv)) };
-                        batch.shadow_paths.push(j);
-                        batch.shadow_rays.push(spawn_ray(si, es.wi, es.dist));
-                        batch.shadow_values.push(path.throughput * f * es.weight * w);
-                    }
+        // Emitter sampling at the vertices with a non-delta BSDF
+        batch.emit.clear();
+        batch.emit_p.clear();
+        batch.emit_u1.clear();
+        batch.emit_u2.clear();
+        for (k, (v, u)) in batch.shade.iter().zip(&batch.shade_u).enumerate() {
+            let path = &batch.paths[v.path as usize];
+            match path.si.as_ref() {
+                Some(si) if !world.bsdfs[v.bsdf as usize].is_delta() => {
+                    batch.emit.push(k as u32);
+                    batch.emit_p.push(si.p);
+                    batch.emit_u1.push(u[0]);
+                    batch.emit_u2.push(Vec2::new(u[1], u[2]));
                 }
-            } else {
-                // Keep the random-number consumption per vertex fixed.
-                path.smp.next_1d();
-                path.smp.next_2d();
+                _ => {}
             }
+        }
+        world.sample_emitters(&batch.emit_p, &batch.emit_u1, &batch.emit_u2, &mut batch.emit_es);
 
-            // BSDF sampling
-            let u1 = path.smp.next_1d();
-            let u2 = path.smp.next_2d();
-            let Some(bs) = bsdf.sample(wo, si.uv, u1, u2) else { continue };
+        // Shadow rays toward the sampled emitter points, MIS-weighted
+        batch.shadow_paths.clear();
+        batch.shadow_rays.clear();
+        batch.shadow_values.clear();
+        for (&k, es) in batch.emit.iter().zip(&batch.emit_es) {
+            let v = &batch.shade[k as usize];
+            let path = &batch.paths[v.path as usize];
+            let (Some(es), Some(si)) = (es, path.si.as_ref()) else { continue };
+            let bsdf = &world.bsdfs[v.bsdf as usize];
+            let wi = si.frame.to_local(es.wi);
+            let f = bsdf.eval(v.wo, wi, si.uv);
+            if f != Vec3::ZERO {
+                let w = if es.delta { 1.0 } else { mis_weight(es.pdf, bsdf.pdf(v.wo, wi, si.uv)) };
+                batch.shadow_paths.push(v.path);
+                batch.shadow_rays.push(spawn_ray(si, es.wi, es.dist));
+                batch.shadow_values.push(path.throughput * f * es.weight * w);
+            }
+        }
+
+        // BSDF sampling
+        batch.next.clear();
+        for (v, u) in batch.shade.iter().zip(&batch.shade_u) {
+            let path = &mut batch.paths[v.path as usize];
+            let Some(si) = path.si.as_ref() else { continue };
+            let bsdf = &world.bsdfs[v.bsdf as usize];
+            let Some(bs) = bsdf.sample(v.wo, si.uv, u[3], Vec2::new(u[4], u[5])) else { continue };
             path.throughput *= bs.weight;
-            path.eta *= bsdf.eta_crossed(wo, bs.wi);
+            path.eta *= bsdf.eta_crossed(v.wo, bs.wi);
             if path.throughput.max_element() <= 0.0 || !path.throughput.is_finite() {
                 continue;
             }
             let d = si.frame.to_world(bs.wi);
+            let ray = spawn_ray(si, d, f32::INFINITY);
+            let p = si.p;
             path.d = d;
-            path.ray = spawn_ray(si, d, f32::INFINITY);
-            path.prev_p = si.p;
+            path.ray = ray;
+            path.prev_p = p;
             path.prev_pdf = bs.pdf;
             path.prev_delta = bs.delta;
-            batch.next.push(j);
+            batch.next.push(v.path);
         }
 
         // Shadow rays

@@ -8,6 +8,7 @@ use crate::math::{DVec2, DVec3, Frame, Mat3, Mat4, Ray, Vec2, Vec3};
 use crate::render::BuildOptions;
 use crate::render::bsdf::Bsdf;
 use crate::render::light::{Distribution1d, Emitter, EnvSampler, envmap_dir, envmap_eval, envmap_uv};
+use crate::render::texture::Texture;
 use crate::scene::{Geometry, PatchIntersect, Scene};
 use crate::surface::spline::{BezierPatch, ParamRect};
 use crate::tessellate::TriMesh;
@@ -325,12 +326,148 @@ pub struct EmitterSample {
     pub delta: bool,
 }
 
+/// An area emitter on a flat triangle mesh with constant radiance, in the
+/// form its sampling needs (per triangle: the corners and the emitting-side
+/// normal; no texture lookup). [`World::sample_emitter`] and
+/// [`World::sample_emitters`] take this path for it, with the arithmetic
+/// of [`World::sample_shape_point`], so the samples are the same bits.
+#[derive(Clone, Debug)]
+struct MeshLight {
+    p0: Vec<Vec3>,
+    p1: Vec<Vec3>,
+    p2: Vec<Vec3>,
+    n: Vec<Vec3>,
+    area_distribution: Distribution1d,
+    /// 1 / area.
+    pdf_area: f32,
+    radiance: Vec3,
+}
+
+impl MeshLight {
+    /// The fast form of `shape`'s emitter, if it has one: a mesh whose
+    /// shading normal is fixed per triangle, with constant radiance.
+    fn new(shape: &WorldShape, radiance: &Texture) -> Option<MeshLight> {
+        let Texture::Constant(radiance) = radiance else { return None };
+        let WorldGeometry::Mesh {
+            positions,
+            normals,
+            indices,
+            face_normals,
+            face_frames,
+            area_distribution,
+            ..
+        } = &shape.geometry
+        else {
+            return None;
+        };
+        if indices.is_empty() || (!normals.is_empty() && face_frames.is_empty()) {
+            return None;
+        }
+        let flip = if shape.flip_normals { -1.0 } else { 1.0 };
+        let corner = |k: usize| indices.iter().map(|t| positions[t[k] as usize]).collect::<Vec<Vec3>>();
+        // The emitting side, as `sample_shape_point`.
+        let n = (0..indices.len())
+            .map(|t| {
+                let ng = face_normals[t] * flip;
+                let ns = if normals.is_empty() { ng } else { face_frames[t].n * flip };
+                if ns.dot(ng) < 0.0 { -ng } else { ng }
+            })
+            .collect();
+        Some(MeshLight {
+            p0: corner(0),
+            p1: corner(1),
+            p2: corner(2),
+            n,
+            area_distribution: area_distribution.clone(),
+            pdf_area: 1.0 / shape.area,
+            radiance: *radiance,
+        })
+    }
+
+    /// An emitter point for shading point `p` and random numbers `u`,
+    /// before the emitter choice: direction, distance, solid-angle pdf and
+    /// weight, or `None` (as [`World::sample_emitter`]'s area case).
+    #[inline]
+    fn sample(&self, p: Vec3, u: Vec2) -> Option<EmitterSample> {
+        let (t, ux) = self.area_distribution.sample(u.x);
+        let su = ux.sqrt();
+        let (b1, b2) = (1.0 - su, u.y * su);
+        let b0 = 1.0 - b1 - b2;
+        let q = self.p0[t] * b0 + self.p1[t] * b1 + self.p2[t] * b2;
+        let v = q - p;
+        let d2 = v.length_squared();
+        let dist = d2.sqrt();
+        let wi = v / dist;
+        let cos = -self.n[t].dot(wi);
+        if cos <= 0.0 || d2 == 0.0 {
+            return None;
+        }
+        let pdf = d2 * self.pdf_area / cos;
+        Some(EmitterSample { wi, dist, pdf, weight: self.radiance / pdf, delta: false })
+    }
+
+    /// [`MeshLight::sample`] for 8 points at once, as 8-lane loops the
+    /// compiler vectorises (same operations per lane, so the same bits).
+    fn sample8(&self, p: &[Vec3; 8], u: &[Vec2; 8], out: &mut [Option<EmitterSample>]) {
+        // Triangle choice and corners (scalar gathers)
+        let mut su = [0.0f32; 8];
+        let mut uy = [0.0f32; 8];
+        let mut c = [[0.0f32; 8]; 12];
+        let mut px = [[0.0f32; 8]; 3];
+        for i in 0..8 {
+            let (t, ux) = self.area_distribution.sample(u[i].x);
+            su[i] = ux;
+            uy[i] = u[i].y;
+            for (k, v) in [self.p0[t], self.p1[t], self.p2[t], self.n[t]].into_iter().enumerate() {
+                c[3 * k][i] = v.x;
+                c[3 * k + 1][i] = v.y;
+                c[3 * k + 2][i] = v.z;
+            }
+            px[0][i] = p[i].x;
+            px[1][i] = p[i].y;
+            px[2][i] = p[i].z;
+        }
+        // The point, direction and pdf, lane-wise
+        let (mut wi, mut dist, mut pdf, mut ok) = ([[0.0f32; 8]; 3], [0.0f32; 8], [0.0f32; 8], [false; 8]);
+        for i in 0..8 {
+            let su = su[i].sqrt();
+            let (b1, b2) = (1.0 - su, uy[i] * su);
+            let b0 = 1.0 - b1 - b2;
+            let mut v = [0.0f32; 3];
+            for (a, v) in v.iter_mut().enumerate() {
+                *v = c[a][i] * b0 + c[3 + a][i] * b1 + c[6 + a][i] * b2 - px[a][i];
+            }
+            let d2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+            let d = d2.sqrt();
+            for a in 0..3 {
+                wi[a][i] = v[a] / d;
+            }
+            let cos = -(c[9][i] * wi[0][i] + c[10][i] * wi[1][i] + c[11][i] * wi[2][i]);
+            ok[i] = cos > 0.0 && d2 != 0.0;
+            dist[i] = d;
+            pdf[i] = d2 * self.pdf_area / cos;
+        }
+        for i in 0..out.len().min(8) {
+            out[i] = ok[i].then(|| EmitterSample {
+                wi: Vec3::new(wi[0][i], wi[1][i], wi[2][i]),
+                dist: dist[i],
+                pdf: pdf[i],
+                weight: self.radiance / pdf[i],
+                delta: false,
+            });
+        }
+    }
+}
+
 /// A scene prepared for rendering.
 pub struct World {
     pub shapes: Vec<WorldShape>,
     pub bsdfs: Vec<Bsdf>,
     pub emitters: Vec<Emitter>,
     env_samplers: Vec<Option<EnvSampler>>,
+    /// Per emitter, its [`MeshLight`] form if it has one (built with
+    /// `emitters`; missing entries take the general path).
+    mesh_lights: Vec<Option<MeshLight>>,
     /// Indices of emitters reached by escaping rays (constant, envmap).
     pub infinite: Vec<u32>,
     /// Primitive index → shape index (prefix of `first_prim`).
@@ -451,6 +588,14 @@ impl World {
                 _ => None,
             })
             .collect();
+        let mesh_lights = scene
+            .emitters
+            .iter()
+            .map(|e| match e {
+                Emitter::Area { shape, radiance } => MeshLight::new(&shapes[*shape as usize], radiance),
+                _ => None,
+            })
+            .collect();
         let infinite = scene
             .emitters
             .iter()
@@ -463,6 +608,7 @@ impl World {
             bsdfs: scene.bsdfs.clone(),
             emitters: scene.emitters.clone(),
             env_samplers,
+            mesh_lights,
             infinite,
             num_primitives: accel.num_primitives(),
             prim_order,
@@ -656,6 +802,7 @@ impl World {
                 let l = envmap_eval(image, uv) * *scale;
                 EmitterSample { wi, dist: f32::INFINITY, pdf, weight: l / pdf, delta: false }
             }
+            Emitter::Area { .. } if let Some(Some(light)) = self.mesh_lights.get(e) => light.sample(p, u2)?,
             Emitter::Area { shape, radiance } => {
                 let (q, nq, uv, pdf_area) = self.sample_shape_point(*shape as usize, u2)?;
                 let v = q - p;
@@ -671,10 +818,33 @@ impl World {
                 EmitterSample { wi, dist, pdf, weight: l / pdf, delta: false }
             }
         };
-        if s.pdf.is_nan() || s.pdf <= 0.0 || !s.weight.is_finite() {
-            return None;
+        finish_emitter_sample(s, pick)
+    }
+
+    /// [`World::sample_emitter`] at many points: `out[i]` for `p[i]`,
+    /// `u1[i]`, `u2[i]`, the same values. A scene whose only emitter is a
+    /// [`MeshLight`] is sampled 8 points at a time.
+    pub fn sample_emitters(&self, p: &[Vec3], u1: &[f32], u2: &[Vec2], out: &mut Vec<Option<EmitterSample>>) {
+        debug_assert!(p.len() == u1.len() && p.len() == u2.len());
+        out.clear();
+        out.resize(p.len(), None);
+        let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) else {
+            for i in 0..p.len() {
+                out[i] = self.sample_emitter(p[i], u1[i], u2[i]);
+            }
+            return;
+        };
+        let pick = self.pick_prob();
+        let (mut pc, mut uc) = ([Vec3::ZERO; 8], [Vec2::ZERO; 8]);
+        for (k, o) in out.chunks_mut(8).enumerate() {
+            let n = o.len();
+            pc[..n].copy_from_slice(&p[8 * k..8 * k + n]);
+            uc[..n].copy_from_slice(&u2[8 * k..8 * k + n]);
+            light.sample8(&pc, &uc, o);
+            for s in o.iter_mut() {
+                *s = s.and_then(|s| finish_emitter_sample(s, pick));
+            }
         }
-        Some(EmitterSample { pdf: s.pdf * pick, weight: s.weight / pick, ..s })
     }
 
     /// Solid-angle pdf with which [`World::sample_emitter`] produces the
@@ -804,6 +974,16 @@ impl World {
     }
 }
 
+/// An emitter sample with the choice of its emitter (probability `pick`)
+/// folded in, or `None` if it carries nothing finite.
+#[inline]
+fn finish_emitter_sample(s: EmitterSample, pick: f32) -> Option<EmitterSample> {
+    if s.pdf.is_nan() || s.pdf <= 0.0 || !s.weight.is_finite() {
+        return None;
+    }
+    Some(EmitterSample { pdf: s.pdf * pick, weight: s.weight / pick, ..s })
+}
+
 /// Uniform direction on the unit sphere.
 pub fn sample_uniform_sphere(u: Vec2) -> Vec3 {
     let z = 1.0 - 2.0 * u.x;
@@ -845,6 +1025,7 @@ mod tests {
             bsdfs: Vec::new(),
             emitters: Vec::new(),
             env_samplers: Vec::new(),
+            mesh_lights: Vec::new(),
             infinite: Vec::new(),
             num_primitives: prims.len(),
             accel,
