@@ -485,8 +485,8 @@ pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film,
         if control.cancel.load(Ordering::Relaxed) {
             break;
         }
-        tiles.par_iter_mut().for_each(|acc| {
-            render_tile(world, job, &generator, acc, s0, s1);
+        tiles.par_iter_mut().for_each_init(TileScratch::default, |scratch, acc| {
+            render_tile(world, job, &generator, acc, scratch, s0, s1);
             (control.progress)(((acc.px1 - acc.px0) * (acc.py1 - acc.py0) * (s1 - s0)) as u64);
         });
         spp_done = s1;
@@ -635,23 +635,33 @@ const BLOCK: u32 = 4;
 /// spp.
 const MAX_BATCH: u32 = 1024;
 
+/// Buffers of [`render_tile`], reused from tile to tile on a thread (each
+/// use starts by clearing them, so no tile sees another's data).
+#[derive(Default)]
+struct TileScratch {
+    batch: Batch,
+    results: Vec<SampleResult>,
+    positions: Vec<Vec2>,
+    block_index: Vec<u32>,
+}
+
 /// Adds samples `s0..s1` of every pixel of the tile.
 fn render_tile(
     world: &World,
     job: &RenderJob,
     generator: &RayGenerator,
     acc: &mut TileAcc,
+    scratch: &mut TileScratch,
     s0: u32,
     s1: u32,
 ) {
     let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
     let per_batch = (MAX_BATCH / pixels.max(1)).max(1);
-    let mut batch = Batch::default();
-    let mut results = Vec::new();
-    let mut positions: Vec<Vec2> = Vec::new();
+    let TileScratch { batch, results, positions, block_index } = scratch;
     // Pixel (row-major in the tile) → its place in block order.
     let tw = acc.px1 - acc.px0;
-    let mut block_index = vec![0u32; pixels as usize];
+    block_index.clear();
+    block_index.resize(pixels as usize, 0);
     let mut next = 0;
     for by in (acc.py0..acc.py1).step_by(BLOCK as usize) {
         for bx in (acc.px0..acc.px1).step_by(BLOCK as usize) {
@@ -698,7 +708,7 @@ fn render_tile(
                 }
             }
         }
-        trace_batch(world, job.integrator, &mut batch, &mut results, &mut acc.stats.rays);
+        trace_batch(world, job.integrator, batch, results, &mut acc.stats.rays);
         // Accumulate in pixel order, samples in order within a pixel (the
         // order is fixed per tile, so the image does not depend on threads).
         for py in acc.py0..acc.py1 {
