@@ -775,6 +775,7 @@ impl Bsdf {
     /// `BSDFSample3f::eta`): η_it for a transmission through a dielectric,
     /// 1 otherwise. Mitsuba's path integrator scales its Russian-roulette
     /// throughput by the product of these squared.
+    #[inline]
     pub fn eta_crossed(&self, wo: Vec3, wi: Vec3) -> f32 {
         match self {
             Bsdf::Dielectric { eta, .. } | Bsdf::RoughDielectric { eta, .. } if wo.z * wi.z < 0.0 => {
@@ -785,6 +786,7 @@ impl Bsdf {
     }
 
     /// Every lobe is a Dirac delta: light sampling is pointless.
+    #[inline]
     pub fn is_delta(&self) -> bool {
         match self {
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => true,

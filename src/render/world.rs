@@ -734,6 +734,7 @@ impl World {
     }
 
     /// Radiance leaving an area emitter at `si` toward `wo` (world, away from the surface).
+    #[inline]
     pub fn emitted(&self, si: &SurfaceInteraction, wo: Vec3) -> Vec3 {
         let Some(e) = self.shapes[si.shape as usize].emitter else { return Vec3::ZERO };
         match &self.emitters[e as usize] {
