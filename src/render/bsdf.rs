@@ -139,6 +139,29 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
     r * Vec2::new(theta.cos(), theta.sin())
 }
 
+/// The diffuse BSDF's f·|cos θi| = ρ cos θi / π and its cosine-weighted
+/// pdf cos θi / π; zero below either horizon.
+#[inline]
+fn eval_pdf_diffuse(reflectance: &Texture, wo: Vec3, wi: Vec3, uv: Vec2) -> (Vec3, f32) {
+    if wo.z <= 0.0 || wi.z <= 0.0 {
+        return (Vec3::ZERO, 0.0);
+    }
+    (reflectance.eval(uv) * (INV_PI * wi.z), wi.z * INV_PI)
+}
+
+/// The diffuse BSDF's sample: a cosine-weighted direction, weight ρ.
+#[inline]
+fn sample_diffuse(reflectance: &Texture, wo: Vec3, uv: Vec2, u2: Vec2) -> Option<BsdfSample> {
+    if wo.z <= 0.0 {
+        return None;
+    }
+    let wi = sample_cosine_hemisphere(u2);
+    if wi.z <= 0.0 {
+        return None;
+    }
+    Some(BsdfSample { wi, weight: reflectance.eval(uv), pdf: wi.z * INV_PI, delta: false })
+}
+
 // ---------------------------------------------------------------------------
 // Fresnel equations
 // ---------------------------------------------------------------------------
@@ -419,12 +442,7 @@ impl Bsdf {
     /// f(wo, wi) · |cos θi| at surface coordinates `uv`.
     pub fn eval(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> Vec3 {
         match self {
-            Bsdf::Diffuse { reflectance } => {
-                if wo.z <= 0.0 || wi.z <= 0.0 {
-                    return Vec3::ZERO;
-                }
-                reflectance.eval(uv) * (INV_PI * wi.z)
-            }
+            Bsdf::Diffuse { reflectance } => eval_pdf_diffuse(reflectance, wo, wi, uv).0,
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => Vec3::ZERO,
             Bsdf::RoughConductor {
                 distribution,
@@ -529,12 +547,7 @@ impl Bsdf {
         // No density depends on the texture coordinates (yet)
         let _ = uv;
         match self {
-            Bsdf::Diffuse { .. } => {
-                if wo.z <= 0.0 || wi.z <= 0.0 {
-                    return 0.0;
-                }
-                wi.z * INV_PI
-            }
+            Bsdf::Diffuse { reflectance } => eval_pdf_diffuse(reflectance, wo, wi, uv).1,
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => 0.0,
             Bsdf::RoughConductor { distribution, alpha_u, alpha_v, sample_visible, .. } => {
                 let md = Microfacet::new(*distribution, *alpha_u, *alpha_v, *sample_visible);
@@ -595,20 +608,31 @@ impl Bsdf {
         }
     }
 
+    /// [`Bsdf::eval`] and [`Bsdf::pdf`] of the same directions at once,
+    /// the diffuse case inline at the caller.
+    #[inline]
+    pub fn eval_pdf(&self, wo: Vec3, wi: Vec3, uv: Vec2) -> (Vec3, f32) {
+        match self {
+            Bsdf::Diffuse { reflectance } => eval_pdf_diffuse(reflectance, wo, wi, uv),
+            _ => (self.eval(wo, wi, uv), self.pdf(wo, wi, uv)),
+        }
+    }
+
     /// Samples wi given wo; `u1` picks a lobe, `u2` the direction. `None`
-    /// when the sample carries no energy.
+    /// when the sample carries no energy. The diffuse case is inline at the
+    /// caller, the others in [`Bsdf::sample_lobes`].
+    #[inline]
     pub fn sample(&self, wo: Vec3, uv: Vec2, u1: f32, u2: Vec2) -> Option<BsdfSample> {
         match self {
-            Bsdf::Diffuse { reflectance } => {
-                if wo.z <= 0.0 {
-                    return None;
-                }
-                let wi = sample_cosine_hemisphere(u2);
-                if wi.z <= 0.0 {
-                    return None;
-                }
-                Some(BsdfSample { wi, weight: reflectance.eval(uv), pdf: wi.z * INV_PI, delta: false })
-            }
+            Bsdf::Diffuse { reflectance } => sample_diffuse(reflectance, wo, uv, u2),
+            _ => self.sample_lobes(wo, uv, u1, u2),
+        }
+    }
+
+    /// [`Bsdf::sample`], one arm per material.
+    fn sample_lobes(&self, wo: Vec3, uv: Vec2, u1: f32, u2: Vec2) -> Option<BsdfSample> {
+        match self {
+            Bsdf::Diffuse { reflectance } => sample_diffuse(reflectance, wo, uv, u2),
             Bsdf::Conductor { eta, k, specular_reflectance } => {
                 if wo.z <= 0.0 {
                     return None;

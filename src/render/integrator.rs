@@ -289,9 +289,11 @@ fn trace_batch(
             let (Some(es), Some(si)) = (es, path.si.as_ref()) else { continue };
             let bsdf = &world.bsdfs[v.bsdf as usize];
             let wi = si.frame.to_local(es.wi);
-            let f = bsdf.eval(v.wo, wi, si.uv);
+            // MIS only for non-delta emitters; the pdf comes with f then.
+            let (f, pdf) =
+                if es.delta { (bsdf.eval(v.wo, wi, si.uv), 0.0) } else { bsdf.eval_pdf(v.wo, wi, si.uv) };
             if f != Vec3::ZERO {
-                let w = if es.delta { 1.0 } else { mis_weight(es.pdf, bsdf.pdf(v.wo, wi, si.uv)) };
+                let w = if es.delta { 1.0 } else { mis_weight(es.pdf, pdf) };
                 batch.shadow_paths.push(v.path);
                 batch.shadow_rays.push(spawn_ray(si, es.wi, es.dist));
                 batch.shadow_values.push(path.throughput * f * es.weight * w);
