@@ -152,35 +152,6 @@ struct Batch {
     next_hits: Vec<Option<Hit>>,
 }
 
-/// Whether shadow and continuation rays go to the accel's stream entries
-/// (`coherent = false`) or one by one. On the Cornell box (default BVH,
-/// 32², 16 spp, one thread) the streams took 3.7% more instructions and
-/// more CPU time than single rays, which they chunk into 16-ray packets
-/// that scattered rays do not fill; flip this when they get faster.
-const SCATTERED_STREAMS: bool = false;
-
-/// Occlusion of scattered rays (`out[i]` for `rays[i]`).
-fn occluded_scattered(world: &World, rays: &[Ray], out: &mut [bool]) {
-    if SCATTERED_STREAMS {
-        world.accel.occluded_stream(rays, false, out);
-    } else {
-        for (r, o) in rays.iter().zip(out.iter_mut()) {
-            *o = world.accel.occluded(r);
-        }
-    }
-}
-
-/// Closest hits of scattered rays (`out[i]` for `rays[i]`).
-fn intersect_scattered(world: &World, rays: &[Ray], out: &mut [Option<Hit>]) {
-    if SCATTERED_STREAMS {
-        world.accel.intersect_stream(rays, false, out);
-    } else {
-        for (r, o) in rays.iter().zip(out.iter_mut()) {
-            *o = world.accel.intersect(r);
-        }
-    }
-}
-
 /// Traces the camera rays `batch.rays` (one per path, samplers in
 /// `batch.paths`) to the end as a wavefront: all paths advance one vertex
 /// per step. Camera rays go to the accel as packets (`coherent` streams,
@@ -328,7 +299,7 @@ fn trace_batch(
         *rays += m as u64;
         batch.shadow_blocked.clear();
         batch.shadow_blocked.resize(m, false);
-        occluded_scattered(world, &batch.shadow_rays, &mut batch.shadow_blocked);
+        world.accel.occluded_stream(&batch.shadow_rays, false, &mut batch.shadow_blocked);
         for k in 0..m {
             if !batch.shadow_blocked[k] {
                 batch.paths[batch.shadow_paths[k] as usize].l += batch.shadow_values[k];
@@ -342,7 +313,7 @@ fn trace_batch(
         batch.next_rays.extend(batch.next.iter().map(|&j| batch.paths[j as usize].ray));
         batch.next_hits.clear();
         batch.next_hits.resize(m, None);
-        intersect_scattered(world, &batch.next_rays, &mut batch.next_hits);
+        world.accel.intersect_stream(&batch.next_rays, false, &mut batch.next_hits);
         batch.active.clear();
         for (k, &j) in batch.next.iter().enumerate() {
             let path = &mut batch.paths[j as usize];

@@ -947,7 +947,7 @@ mod tests {
         for i in 0..n {
             for j in 0..n {
                 let q = [at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)];
-                if mixed && (i * n + j) % 7 == 0 {
+                if mixed && (i * n + j).is_multiple_of(7) {
                     verts.extend([q[0], q[1], q[2], q[0], q[2], q[3]]);
                     offsets.extend([verts.len() as u32 - 3, verts.len() as u32]);
                 } else {
