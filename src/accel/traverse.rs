@@ -792,7 +792,13 @@ impl WideBvh {
 /// Packet leaves entered by at least this many rays test the rays 16 lanes
 /// per triangle ([`WideBvh::leaf16`]), fewer rays go one by one (same-run
 /// A/B: 3 beat 1 on the cube and the tea set, 1 beat 3 on the 100k torus by
-/// less).
+/// less). Re-measured after the packet-setup work (5 interleaved rounds,
+/// camera, ours16/embree16 medians, scenes B/C/T): 1, 2 and 3 within noise
+/// (±3%), 5 worse on C by 7% and on T by 4%. Also measured and dropped: finishing
+/// subtrees entered by at most 1, 2 or 4 rays as single rays (Embree's
+/// hybrid mode), which needs the per-ray box test at every inner child and
+/// lost 2-10% on B, C, T and K; and compiling the packet traversal with
+/// AVX-512 (16-lane leaf filter), no gain (B and T -1%, C -7%, K -6%).
 const LEAF16_MIN_RAYS: u32 = 3;
 
 /// Rays traced together by [`WideBvh::intersect_packet`].
@@ -1481,6 +1487,10 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
                 _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(u, zero), _mm_cmpge_ps(v, zero)), _mm_cmpge_ps(w, zero));
             let neg =
                 _mm_and_ps(_mm_and_ps(_mm_cmple_ps(u, zero), _mm_cmple_ps(v, zero)), _mm_cmple_ps(w, zero));
+            // The division for every block, even if no lane is inside all
+            // three edges: a branch skipping it when no lane can hit lost
+            // 3-6% on single-ray bounce and shadow rays and 2-3% on packet
+            // camera rays (5 interleaved rounds, B/C/T, ratios to Embree).
             let det = _mm_add_ps(_mm_add_ps(u, v), w);
             let ts = _mm_add_ps(_mm_add_ps(_mm_mul_ps(u, az), _mm_mul_ps(v, bz)), _mm_mul_ps(w, cz));
             let inv = _mm_div_ps(_mm_set1_ps(1.0), det);
