@@ -110,8 +110,10 @@ fn cpu_table(rounds: usize, which: &str) {
         let native = if tag == 'C' { native_cube() } else { None };
         let sets = ray_sets(&prims, &accels[0].1, 512, 1);
         if std::env::var("LOFT_BENCH_STATS").is_ok()
-            && let Some((nodes, leaves, blocks, fill, sah_inner, sah_leaf)) = accels[0].1.tree_stats()
+            && let Some(t) = accels[0].1.tree_stats()
         {
+            let (nodes, leaves, blocks) = (t.nodes, t.leaves, t.blocks);
+            let (fill, sah_inner, sah_leaf) = (t.children_per_node, t.sah_inner, t.sah_leaf);
             let ms = |a: &Accel| a.build_time.as_secs_f64() * 1e3;
             eprintln!(
                 "  tree {name}: {nodes} nodes ({fill:.2} children each), {leaves} leaves, {blocks} blocks; \

@@ -296,7 +296,7 @@ impl Accel {
     /// For the default backend: the tree's size and SAH cost
     /// ([`traverse::WideBvh::tree_stats`]).
     #[doc(hidden)]
-    pub fn tree_stats(&self) -> Option<(usize, usize, usize, f64, f64, f64)> {
+    pub fn tree_stats(&self) -> Option<traverse::TreeStats> {
         match &self.inner {
             Inner::Wide(w) => Some(w.tree_stats()),
             _ => None,

@@ -97,6 +97,23 @@ struct MixedLeaf {
     other_count: u32,
 }
 
+/// A wide BVH's size and SAH cost in Embree's terms (its `verbose=2` build
+/// report). The SAH sums are the surface area of every inner node, and of
+/// every leaf times its blocks, over the root's: the expected node and
+/// block tests of a ray through the root without ordering or culling.
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TreeStats {
+    /// Inner (8-wide) nodes.
+    pub nodes: usize,
+    pub leaves: usize,
+    /// 4-triangle blocks over all leaves.
+    pub blocks: usize,
+    pub children_per_node: f64,
+    pub sah_inner: f64,
+    pub sah_leaf: f64,
+}
+
 /// The wide BVH and its leaf data.
 pub struct WideBvh {
     nodes: Vec<Node8>,
@@ -256,16 +273,11 @@ impl WideBvh {
         c
     }
 
-    /// Tree statistics in Embree's terms (its `verbose=2` build report):
-    /// (inner nodes, leaves, 4-triangle blocks, children per inner node,
-    /// inner SAH, leaf SAH), where the SAH sums are the surface area of
-    /// every inner node, and of every leaf times its blocks, over the
-    /// root's: the expected node and block tests of a ray through the root
-    /// without ordering or culling.
+    /// Tree statistics in Embree's terms (its `verbose=2` build report).
     #[doc(hidden)]
-    pub fn tree_stats(&self) -> (usize, usize, usize, f64, f64, f64) {
+    pub fn tree_stats(&self) -> TreeStats {
         if self.nodes.is_empty() {
-            return (0, 0, 0, 0.0, 0.0, 0.0);
+            return TreeStats::default();
         }
         let half_area = |n: &Node8, i: usize| {
             let e: [f64; 3] =
@@ -304,8 +316,15 @@ impl WideBvh {
                 }
             }
         }
-        let nn = self.nodes.len();
-        (nn, leaves, blocks, children as f64 / nn as f64, sah_inner / root_area, sah_leaf / root_area)
+        let nodes = self.nodes.len();
+        TreeStats {
+            nodes,
+            leaves,
+            blocks,
+            children_per_node: children as f64 / nodes as f64,
+            sah_inner: sah_inner / root_area,
+            sah_leaf: sah_leaf / root_area,
+        }
     }
 
     /// Number of 8-wide nodes (for statistics).
