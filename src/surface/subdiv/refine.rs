@@ -266,6 +266,66 @@ fn vertex_children_edges(p: &Level, ci: &ChildIndex, vb: &[usize], ve: &mut [u32
     });
 }
 
+/// Edge → faces of a child level whose first `n_inner` edges lie inside
+/// parent faces (two child faces each, written by `inner` into its two
+/// slices) and whose other edges are the halves of the parent edges (as
+/// many faces as their parent edge). For the face at `(f, k)` of parent edge
+/// `e`, half `j` goes to the child face `to_face(f, k, face size,
+/// child_of_edge, corner)` returns, with its local edge index; `corner` is
+/// the corner of `f` whose child face holds half `j`.
+fn edge_faces_of_children(
+    p: &Level,
+    n_inner: usize,
+    eb: &[usize],
+    inner: impl FnOnce(&mut [u32], &mut [u16]) + Send,
+    to_face: impl Fn(usize, usize, usize, usize, usize) -> (u32, u16) + Sync,
+) -> Relation<u16> {
+    let efo = &p.edge_face_offsets;
+    let ne = p.num_edges();
+    let edge_face_offsets: Vec<u32> = (0..n_inner + 2 * ne + 1)
+        .into_par_iter()
+        .map(|i| {
+            if i <= n_inner {
+                2 * i as u32
+            } else {
+                let (e, j) = ((i - n_inner) / 2, (i - n_inner) % 2);
+                let mut o = 2 * n_inner as u32 + 2 * efo[e];
+                if j == 1 {
+                    o += efo[e + 1] - efo[e];
+                }
+                o
+            }
+        })
+        .collect_huge();
+    let total = 2 * n_inner + 2 * efo[ne] as usize;
+    let mut edge_faces = zeroed_vec::<u32>(total);
+    let mut edge_face_local = zeroed_vec::<u16>(total);
+    let (ef_in, ef_half) = edge_faces.split_at_mut(2 * n_inner);
+    let (el_in, el_half) = edge_face_local.split_at_mut(2 * n_inner);
+    let halves = || {
+        let at = |e: usize| 2 * efo[e] as usize;
+        fill_spans(ef_half, el_half, eb, at, |e, efs, els| {
+            let ev = p.edge_verts[e];
+            let pf = p.edge_faces(e);
+            for j in 0..2 {
+                for (i, (&f, &k)) in pf.iter().zip(p.edge_face_locals(e)).enumerate() {
+                    let (f, k) = (f as usize, k as usize);
+                    let fv = p.face_vertices(f);
+                    let child_of_edge = if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
+                    let mut corner = k + child_of_edge;
+                    if corner == fv.len() {
+                        corner = 0;
+                    }
+                    let o = j * pf.len() + i;
+                    (efs[o], els[o]) = to_face(f, k, fv.len(), child_of_edge, corner);
+                }
+            }
+        })
+    };
+    rayon::join(|| inner(ef_in, el_in), halves);
+    (edge_face_offsets, edge_faces, edge_face_local)
+}
+
 // Every child offset table below is in closed form from the parent's (the
 // counts of a uniform split are known), so no table needs a serial prefix sum.
 
@@ -350,72 +410,36 @@ fn refine_quads(p: &Level, ci: &ChildIndex, full: bool) -> Level {
 
     // Edge → faces: inner edges have 2 faces, halves as many as their parent
     let edge_faces_fn = || {
-        let edge_face_offsets: Vec<u32> = (0..cne + 1)
-            .into_par_iter()
-            .map(|i| {
-                if i <= nfv {
-                    2 * i as u32
+        edge_faces_of_children(
+            p,
+            nfv,
+            &eb,
+            |ef_in, el_in| {
+                let at = |f: usize| 2 * fo[f] as usize;
+                fill_spans(ef_in, el_in, &fb, at, |f, efs, els| {
+                    let base = fo[f] as usize;
+                    let n = p.face_size(f);
+                    for j in 0..n {
+                        let jn = if j + 1 < n { j + 1 } else { 0 };
+                        let o = 2 * j;
+                        efs[o] = (base + j) as u32;
+                        els[o] = if n == 4 { jn as u16 } else { 1 };
+                        efs[o + 1] = (base + jn) as u32;
+                        els[o + 1] = if n == 4 { ((jn + 2) & 3) as u16 } else { 2 };
+                    }
+                })
+            },
+            |f, k, n, child_of_edge, cif| {
+                let local = if n == 4 {
+                    k as u16
+                } else if child_of_edge == 1 {
+                    3
                 } else {
-                    let (e, j) = ((i - nfv) / 2, (i - nfv) % 2);
-                    let mut o = 2 * nfv as u32 + 2 * efo[e];
-                    if j == 1 {
-                        o += efo[e + 1] - efo[e];
-                    }
-                    o
-                }
-            })
-            .collect_huge();
-        let total = 2 * nfv + 2 * efo[ne] as usize;
-        let mut edge_faces = zeroed_vec::<u32>(total);
-        let mut edge_face_local = zeroed_vec::<u16>(total);
-        let (ef_in, ef_half) = edge_faces.split_at_mut(2 * nfv);
-        let (el_in, el_half) = edge_face_local.split_at_mut(2 * nfv);
-        let inner = || {
-            let at = |f: usize| 2 * fo[f] as usize;
-            fill_spans(ef_in, el_in, &fb, at, |f, efs, els| {
-                let base = fo[f] as usize;
-                let n = p.face_size(f);
-                for j in 0..n {
-                    let jn = if j + 1 < n { j + 1 } else { 0 };
-                    let o = 2 * j;
-                    efs[o] = (base + j) as u32;
-                    els[o] = if n == 4 { jn as u16 } else { 1 };
-                    efs[o + 1] = (base + jn) as u32;
-                    els[o + 1] = if n == 4 { ((jn + 2) & 3) as u16 } else { 2 };
-                }
-            })
-        };
-        let halves = || {
-            let at = |e: usize| 2 * efo[e] as usize;
-            fill_spans(ef_half, el_half, &eb, at, |e, efs, els| {
-                let ev = p.edge_verts[e];
-                let pf = p.edge_faces(e);
-                let pl = p.edge_face_locals(e);
-                for j in 0..2 {
-                    for i in 0..pf.len() {
-                        let f = pf[i] as usize;
-                        let k = pl[i] as usize;
-                        let fv = p.face_vertices(f);
-                        let child_of_edge = if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
-                        let mut cif = k + child_of_edge;
-                        if cif == fv.len() {
-                            cif = 0;
-                        }
-                        let o = j * pf.len() + i;
-                        efs[o] = fo[f] + cif as u32;
-                        els[o] = if fv.len() == 4 {
-                            k as u16
-                        } else if child_of_edge == 1 {
-                            3
-                        } else {
-                            0
-                        };
-                    }
-                }
-            })
-        };
-        rayon::join(inner, halves);
-        (edge_face_offsets, edge_faces, edge_face_local)
+                    0
+                };
+                (fo[f] + cif as u32, local)
+            },
+        )
     };
 
     // Vertex → faces: vertex children, then face children, then edge children
@@ -606,67 +630,30 @@ fn refine_tris(p: &Level, ci: &ChildIndex, full: bool) -> Level {
         (face_verts, face_edges, edge_verts)
     };
 
-    // Edge → faces
+    // Edge → faces: inner edges have 2 faces, halves as many as their parent
     let edge_faces_fn = || {
-        let edge_face_offsets: Vec<u32> = (0..cne + 1)
-            .into_par_iter()
-            .map(|i| {
-                if i <= 3 * nf {
-                    2 * i as u32
-                } else {
-                    let (e, j) = ((i - 3 * nf) / 2, (i - 3 * nf) % 2);
-                    let mut o = 6 * nf as u32 + 2 * efo[e];
-                    if j == 1 {
-                        o += efo[e + 1] - efo[e];
-                    }
-                    o
-                }
-            })
-            .collect_huge();
-        let total = 6 * nf + 2 * efo[ne] as usize;
-        let mut edge_faces = zeroed_vec::<u32>(total);
-        let mut edge_face_local = zeroed_vec::<u16>(total);
-        let (ef_in, ef_half) = edge_faces.split_at_mut(6 * nf);
-        let (el_in, el_half) = edge_face_local.split_at_mut(6 * nf);
-        let inner = || {
-            ef_in.par_chunks_mut(6 * CHUNK).zip(el_in.par_chunks_mut(6 * CHUNK)).enumerate().for_each(
-                |(k, (efs, els))| {
-                    for i in 0..efs.len() / 6 {
-                        let f = k * CHUNK + i;
-                        for j in 0..3 {
-                            let o = 6 * i + 2 * j;
-                            efs[o] = (4 * f + j) as u32;
-                            els[o] = ((j + 1) % 3) as u16;
-                            efs[o + 1] = (4 * f + 3) as u32;
-                            els[o + 1] = ((j + 1) % 3) as u16;
+        edge_faces_of_children(
+            p,
+            3 * nf,
+            &eb,
+            |ef_in, el_in| {
+                ef_in.par_chunks_mut(6 * CHUNK).zip(el_in.par_chunks_mut(6 * CHUNK)).enumerate().for_each(
+                    |(k, (efs, els))| {
+                        for i in 0..efs.len() / 6 {
+                            let f = k * CHUNK + i;
+                            for j in 0..3 {
+                                let o = 6 * i + 2 * j;
+                                efs[o] = (4 * f + j) as u32;
+                                els[o] = ((j + 1) % 3) as u16;
+                                efs[o + 1] = (4 * f + 3) as u32;
+                                els[o + 1] = ((j + 1) % 3) as u16;
+                            }
                         }
-                    }
-                },
-            )
-        };
-        let halves = || {
-            let at = |e: usize| 2 * efo[e] as usize;
-            fill_spans(ef_half, el_half, &eb, at, |e, efs, els| {
-                let ev = p.edge_verts[e];
-                let pf = p.edge_faces(e);
-                for j in 0..2 {
-                    for (i, (&f, &k)) in pf.iter().zip(p.edge_face_locals(e)).enumerate() {
-                        let fv = p.face_vertices(f as usize);
-                        let k = k as usize;
-                        let coe = if ev[0] == ev[1] { j } else { (fv[k] != ev[j]) as usize };
-                        let mut cif = k + coe;
-                        if cif == 3 {
-                            cif = 0;
-                        }
-                        let o = j * pf.len() + i;
-                        efs[o] = 4 * f + cif as u32;
-                        els[o] = k as u16;
-                    }
-                }
-            })
-        };
-        rayon::join(inner, halves);
-        (edge_face_offsets, edge_faces, edge_face_local)
+                    },
+                )
+            },
+            |f, k, _, _, cif| (4 * f as u32 + cif as u32, k as u16),
+        )
     };
 
     // Vertex → faces: vertex children, then edge children
