@@ -57,6 +57,9 @@ const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f3
 struct Node8 {
     bounds: [[f32; 8]; 6],
     child: [u32; 8],
+    /// Bit `i`: child `i` is a triangle-only leaf (for the prefetch; it
+    /// lives in the padding to the 64-byte alignment).
+    tri_leaves: u32,
 }
 
 const EMPTY_NODE: Node8 = Node8 {
@@ -69,6 +72,7 @@ const EMPTY_NODE: Node8 = Node8 {
         [f32::NEG_INFINITY; 8],
     ],
     child: [0; 8],
+    tri_leaves: 0,
 };
 
 /// Four triangles in SoA: `p[vertex][axis][lane]`. Unused lanes hold NaN
@@ -496,6 +500,8 @@ impl WideBvh {
                     child_slot as u32
                 };
             }
+            wide.tri_leaves =
+                wide.child.iter().enumerate().fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
             self.nodes[slot] = wide;
         }
         self.stack_need = 7 * depth_max + 1;
@@ -648,32 +654,34 @@ impl WideBvh {
                         cur = node.child[first];
                         continue;
                     }
-                    // Two or more children: sort by entry distance, descend
-                    // into the nearest, push the others far-to-near.
+                    // Two or more children: sorted by entry distance into
+                    // place on the stack (far-to-near), then the nearest is
+                    // popped and entered.
                     let key = |i: usize| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64;
-                    let mut keys = [0u64; 8];
-                    keys[0] = key(first);
-                    let mut n = 1;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let k = key(i);
-                        // Insertion sort, descending.
-                        let mut j = n;
-                        while j > 0 && keys[j - 1] < k {
-                            keys[j] = keys[j - 1];
-                            j -= 1;
-                        }
-                        keys[j] = k;
-                        n += 1;
-                    }
-                    debug_assert!(sp + n - 1 <= stack.len());
-                    for &k in &keys[..n - 1] {
-                        // SAFETY: `stack_need` bounds the depth (7 per level).
-                        unsafe { stack.get_unchecked_mut(sp).write(k) };
+                    let base = sp;
+                    debug_assert!(sp + mask.count_ones() as usize + 1 <= stack.len());
+                    // SAFETY: `stack_need` bounds the depth (7 per level, and
+                    // the one entered); entries `base..sp` were written here.
+                    unsafe {
+                        stack.get_unchecked_mut(sp).write(key(first));
                         sp += 1;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let k = key(i);
+                            // Insertion sort, descending.
+                            let mut j = sp;
+                            while j > base && stack.get_unchecked(j - 1).assume_init() < k {
+                                let up = stack.get_unchecked(j - 1).assume_init();
+                                stack.get_unchecked_mut(j).write(up);
+                                j -= 1;
+                            }
+                            stack.get_unchecked_mut(j).write(k);
+                            sp += 1;
+                        }
+                        sp -= 1;
+                        cur = stack.get_unchecked(sp).assume_init() as u32;
                     }
-                    cur = keys[n - 1] as u32;
                     continue;
                 }
             } else {
@@ -747,12 +755,7 @@ impl WideBvh {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let leaves = node
-                .child
-                .iter()
-                .enumerate()
-                .fold(0u32, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
-            for i in Bits(mask & leaves) {
+            for i in Bits(mask & node.tri_leaves) {
                 let start = (node.child[i] & TRI_START_MASK) as usize;
                 let p = self.tris.as_ptr().wrapping_add(start) as *const i8;
                 // SAFETY: prefetches never fault; `start` indexes `tris`.
