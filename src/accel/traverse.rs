@@ -656,8 +656,14 @@ impl WideBvh {
                     }
                     // Two or more children: sorted by entry distance into
                     // place on the stack (far-to-near), then the nearest is
-                    // popped and entered.
-                    let key = |i: usize| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64;
+                    // popped and entered. The keys are made for all eight
+                    // lanes at once (SIMD) and each is stored whole: written
+                    // as two 32-bit halves, the sort's 64-bit reloads of
+                    // them missed store forwarding (single camera rays ran
+                    // 17% slower on B with the same instruction count).
+                    let keys: [u64; 8] =
+                        std::array::from_fn(|i| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64);
+                    let key = |i: usize| keys[i];
                     let base = sp;
                     debug_assert!(sp + mask.count_ones() as usize + 1 <= stack.len());
                     // SAFETY: `stack_need` bounds the depth (7 per level, and
@@ -1311,33 +1317,38 @@ impl WideBvh {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test_node_interval(node, p, tmax, &mut tn);
-                let entry = |i: usize| {
+                // All eight keys at once, each then stored whole (see
+                // `closest_generic`).
+                let keys: [u64; 8] = std::array::from_fn(|i| {
                     let c = node.child[i];
                     let c = if c & LEAF == 0 { c } else { LEAF | (cur << 3) | i as u32 };
                     ((tn[i].max(0.0).to_bits() as u64) << 32) | c as u64
-                };
+                });
+                let entry = |i: usize| keys[i];
                 if mask != 0 {
-                    let mut keys = [0u64; 8];
-                    let mut n = 0;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let k = entry(i);
-                        let mut j = n;
-                        while j > 0 && keys[j - 1] < k {
-                            keys[j] = keys[j - 1];
-                            j -= 1;
+                    // Sorted far-to-near into place on the stack, as in
+                    // `closest_generic`; the nearest is popped and entered.
+                    let base = sp;
+                    debug_assert!(sp + mask.count_ones() as usize <= stack.len());
+                    // SAFETY: `stack_need` bounds the depth (7 per level, and
+                    // the one entered); entries `base..sp` were written here.
+                    unsafe {
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let k = entry(i);
+                            let mut j = sp;
+                            while j > base && stack.get_unchecked(j - 1).assume_init() < k {
+                                let up = stack.get_unchecked(j - 1).assume_init();
+                                stack.get_unchecked_mut(j).write(up);
+                                j -= 1;
+                            }
+                            stack.get_unchecked_mut(j).write(k);
+                            sp += 1;
                         }
-                        keys[j] = k;
-                        n += 1;
+                        sp -= 1;
+                        cur = stack.get_unchecked(sp).assume_init() as u32;
                     }
-                    debug_assert!(sp + n - 1 <= stack.len());
-                    for &k in &keys[..n - 1] {
-                        // SAFETY: `stack_need` bounds the depth (7 per level).
-                        unsafe { stack.get_unchecked_mut(sp).write(k) };
-                        sp += 1;
-                    }
-                    cur = keys[n - 1] as u32;
                     continue;
                 }
             } else {
