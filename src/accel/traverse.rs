@@ -943,9 +943,27 @@ impl<'a> Packet<'a> {
 /// without AVX2 on purpose: inlined into the AVX-512 `Packet::new` this loop
 /// became seven 16-lane gathers, which a same-run profile showed stalling
 /// (half of `Packet::new`'s samples on the first gather's result); plain
-/// scalar moves are cheaper.
+/// scalar moves are cheaper. With AVX2 (and [`Ray`] laid out as eight
+/// floats), two 8×8 register transposes instead ([`rays_to_soa_avx2`]).
 #[inline(never)]
 fn rays_to_soa(
+    rays: &[Ray],
+    o: &mut [[f32; PACKET]; 3],
+    d: &mut [[f32; PACKET]; 3],
+    tmin: &mut [f32; PACKET],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if RAY_IS_8_FLOATS && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2; `Ray` is eight floats (checked).
+        unsafe { rays_to_soa_avx2(rays, o, d, tmin) };
+        return;
+    }
+    rays_to_soa_scalar(rays, o, d, tmin);
+}
+
+/// [`rays_to_soa`] by scalar moves (`tmin` past the rays is left as it is).
+#[inline(always)]
+fn rays_to_soa_scalar(
     rays: &[Ray],
     o: &mut [[f32; PACKET]; 3],
     d: &mut [[f32; PACKET]; 3],
@@ -962,6 +980,64 @@ fn rays_to_soa(
             tmin[j] = ray.tmin;
         }
     }
+}
+
+/// `Ray` is `[o.x, o.y, o.z, d.x, d.y, d.z, tmin, tmax]` in memory (it is
+/// not `repr(C)`, so this is checked rather than assumed).
+const RAY_IS_8_FLOATS: bool = std::mem::size_of::<Ray>() == 32
+    && std::mem::offset_of!(Ray, o) == 0
+    && std::mem::offset_of!(Ray, d) == 12
+    && std::mem::offset_of!(Ray, tmin) == 24
+    && std::mem::offset_of!(Ray, tmax) == 28;
+
+/// [`rays_to_soa`] as two 8×8 transposes: eight rays' 32-byte records as
+/// eight rows, whose columns are then the SoA rows (the same bits). Same
+/// profile as above (T, `ours16:camera`): `rays_to_soa` was 2.8% of the
+/// samples, a quarter of them on the scalar moves' loads and stores.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rays_to_soa_avx2(
+    rays: &[Ray],
+    o: &mut [[f32; PACKET]; 3],
+    d: &mut [[f32; PACKET]; 3],
+    tmin: &mut [f32; PACKET],
+) {
+    use std::arch::x86_64::*;
+    debug_assert!(RAY_IS_8_FLOATS && !rays.is_empty() && rays.len() <= PACKET);
+    let n = rays.len();
+    // SAFETY: every ray is 8 floats (RAY_IS_8_FLOATS); rows are 16 floats.
+    unsafe {
+        for g in 0..PACKET / 8 {
+            let row = |j: usize| {
+                let j = 8 * g + j;
+                _mm256_loadu_ps(&rays[if j < n { j } else { 0 }] as *const Ray as *const f32)
+            };
+            let (r0, r1, r2, r3, r4, r5, r6, r7) = (row(0), row(1), row(2), row(3), row(4), row(5), row(6), row(7));
+            let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
+            let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
+            let (t4, t5) = (_mm256_unpacklo_ps(r4, r5), _mm256_unpackhi_ps(r4, r5));
+            let (t6, t7) = (_mm256_unpacklo_ps(r6, r7), _mm256_unpackhi_ps(r6, r7));
+            let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+            let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+            let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+            let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+            let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+            let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+            let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+            let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+            // Column k of the eight rows: field k (of the low s with the
+            // high s for k < 4, their upper halves for k >= 4).
+            let st = |dst: &mut [f32; PACKET], v| _mm256_storeu_ps(dst.as_mut_ptr().add(8 * g), v);
+            st(&mut o[0], _mm256_permute2f128_ps::<0x20>(s0, s4));
+            st(&mut o[1], _mm256_permute2f128_ps::<0x20>(s1, s5));
+            st(&mut o[2], _mm256_permute2f128_ps::<0x20>(s2, s6));
+            st(&mut d[0], _mm256_permute2f128_ps::<0x20>(s3, s7));
+            st(&mut d[1], _mm256_permute2f128_ps::<0x31>(s0, s4));
+            st(&mut d[2], _mm256_permute2f128_ps::<0x31>(s1, s5));
+            st(tmin, _mm256_permute2f128_ps::<0x31>(s2, s6));
+        }
+    }
+    tmin[n..].fill(f32::INFINITY);
 }
 
 /// [`finite_rcp`] of 16 lanes.
@@ -1690,6 +1766,36 @@ mod tests {
             }
         }
         assert!(checked > 1000, "too few children entered: {checked}");
+    }
+
+    /// The AVX2 transpose of a packet's rays gives the scalar copy's bits,
+    /// for every packet size (lanes past the last ray: ray 0, `tmin = inf`).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn ray_transpose_matches_the_scalar_copy() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        assert!(RAY_IS_8_FLOATS);
+        use crate::render::sampler::Sampler;
+        let mut s = Sampler::new(5, 0, 0, 0);
+        let mut u = || 4.0 * s.next_1d() - 2.0;
+        let rays: Vec<Ray> = (0..PACKET)
+            .map(|_| Ray { o: Vec3::new(u(), u(), u()), d: Vec3::new(u(), u(), u()), tmin: u(), tmax: u() })
+            .collect();
+        for n in 1..=PACKET {
+            let mut want = ([[0.0; PACKET]; 3], [[0.0; PACKET]; 3], [f32::INFINITY; PACKET]);
+            rays_to_soa_scalar(&rays[..n], &mut want.0, &mut want.1, &mut want.2);
+            let mut got = ([[1.0; PACKET]; 3], [[1.0; PACKET]; 3], [1.0; PACKET]);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { rays_to_soa_avx2(&rays[..n], &mut got.0, &mut got.1, &mut got.2) };
+            let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            for a in 0..3 {
+                assert_eq!(bits(&got.0[a]), bits(&want.0[a]), "o[{a}], {n} rays");
+                assert_eq!(bits(&got.1[a]), bits(&want.1[a]), "d[{a}], {n} rays");
+            }
+            assert_eq!(bits(&got.2), bits(&want.2), "tmin, {n} rays");
+        }
     }
 
     /// The AVX-512, AVX2-only and portable paths (single rays, packets,
