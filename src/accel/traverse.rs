@@ -500,8 +500,11 @@ impl WideBvh {
                     child_slot as u32
                 };
             }
-            wide.tri_leaves =
-                wide.child.iter().enumerate().fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
+            wide.tri_leaves = wide
+                .child
+                .iter()
+                .enumerate()
+                .fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
             self.nodes[slot] = wide;
         }
         self.stack_need = 7 * depth_max + 1;
@@ -661,8 +664,9 @@ impl WideBvh {
                     // as two 32-bit halves, the sort's 64-bit reloads of
                     // them missed store forwarding (single camera rays ran
                     // 17% slower on B with the same instruction count).
-                    let keys: [u64; 8] =
-                        std::array::from_fn(|i| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64);
+                    let keys: [u64; 8] = std::array::from_fn(|i| {
+                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
+                    });
                     let key = |i: usize| keys[i];
                     let base = sp;
                     debug_assert!(sp + mask.count_ones() as usize + 1 <= stack.len());
@@ -1012,7 +1016,8 @@ unsafe fn rays_to_soa_avx2(
                 let j = 8 * g + j;
                 _mm256_loadu_ps(&rays[if j < n { j } else { 0 }] as *const Ray as *const f32)
             };
-            let (r0, r1, r2, r3, r4, r5, r6, r7) = (row(0), row(1), row(2), row(3), row(4), row(5), row(6), row(7));
+            let (r0, r1, r2, r3, r4, r5, r6, r7) =
+                (row(0), row(1), row(2), row(3), row(4), row(5), row(6), row(7));
             let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
             let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
             let (t4, t5) = (_mm256_unpacklo_ps(r4, r5), _mm256_unpackhi_ps(r4, r5));
