@@ -684,7 +684,7 @@ impl WideBvh {
                     });
                     let key = |i: usize| keys[i];
                     let base = sp;
-                    debug_assert!(sp + mask.count_ones() as usize + 1 <= stack.len());
+                    debug_assert!(sp + (mask.count_ones() as usize) < stack.len());
                     // SAFETY: `stack_need` bounds the depth (7 per level, and
                     // the one entered); entries `base..sp` were written here.
                     unsafe {
@@ -1796,7 +1796,7 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        assert!(RAY_IS_8_FLOATS);
+        const { assert!(RAY_IS_8_FLOATS) };
         use crate::render::sampler::Sampler;
         let mut s = Sampler::new(5, 0, 0, 0);
         let mut u = || 4.0 * s.next_1d() - 2.0;
