@@ -57,6 +57,9 @@ const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f3
 struct Node8 {
     bounds: [[f32; 8]; 6],
     child: [u32; 8],
+    /// Bit `i`: child `i` is a triangle-only leaf (for the prefetch; it
+    /// lives in the padding to the 64-byte alignment).
+    tri_leaves: u32,
 }
 
 const EMPTY_NODE: Node8 = Node8 {
@@ -69,6 +72,7 @@ const EMPTY_NODE: Node8 = Node8 {
         [f32::NEG_INFINITY; 8],
     ],
     child: [0; 8],
+    tri_leaves: 0,
 };
 
 /// Four triangles in SoA: `p[vertex][axis][lane]`. Unused lanes hold NaN
@@ -347,12 +351,30 @@ impl WideBvh {
     // cost of subtree `n` spread over at most `i + 1` child slots of a wide
     // node, each slot a leaf or a wide node of its own. SAH constants as
     // Embree's builder: 1 per node test and 1 per 4-triangle block; another
-    // primitive (sphere, patch piece) counts as 2 blocks.
+    // primitive (sphere, patch piece) counts as 2 blocks. Opening a BVH2
+    // node into two or more slots of a wide node costs `C_SPLIT` times its
+    // area, as a binary split costs a traversal step in Embree's top-down
+    // SAH: the slots of a wide node are not free (each entered child is
+    // keyed, sorted, pushed and popped), and without this charge the DP
+    // spread triangles over many slots (2.65 per block on B, Embree 3.75).
+    //
+    // C_SPLIT = 0.5 on B: 5973 -> 4263 nodes, 37688 -> 30433 blocks (3.3
+    // triangles each), bounce rays 8.0 -> 7.6 nodes and 2.2 -> 2.9 blocks per
+    // ray, yet faster: same-run ratios to Embree, three A/Bs of 3-4 rounds,
+    // medians, bounce A +4/+9/+7%, B +8/+9/+6%, C +14/+2/0%, T +6/-1/+2%;
+    // shadow and camera within noise (-8..+11%, about +1% on average); 0.25
+    // and 1 were no better. The cost is on tiny trees: K (25 primitives)
+    // becomes one node of 8 leaves instead of 2 nodes, its bounce rays test
+    // 0.85 blocks instead of 0.45 and run 12% slower (1.88 -> 1.65x Embree),
+    // shadow rays 5% (1.19 -> 1.13x; 3 interleaved rounds vs e3d2f0f). Measured and dropped: a per-leaf cost (`area *
+    // (c + blocks)`, c = 0.5, 1, 2), which scales every leaf alike and so
+    // made more inner nodes and more leaves, no gain.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
         const C_BLOCK: f32 = 1.0;
         const C_OTHER: f32 = 2.0;
+        const C_SPLIT: f32 = 0.5;
         const MAX_LEAF_TRIS: u32 = 8;
         const MAX_LEAF_OTHERS: u32 = 4;
         let nodes = &bvh2.nodes;
@@ -398,7 +420,7 @@ impl WideBvh {
             let mut dist_k = [0u8; W];
             for i in 1..W {
                 for k in 0..i {
-                    let c = l.cost[k] + r.cost[i - 1 - k];
+                    let c = l.cost[k] + r.cost[i - 1 - k] + area * C_SPLIT;
                     if c < dist[i] {
                         dist[i] = c;
                         dist_k[i] = k as u8 + 1;
@@ -496,6 +518,11 @@ impl WideBvh {
                     child_slot as u32
                 };
             }
+            wide.tri_leaves = wide
+                .child
+                .iter()
+                .enumerate()
+                .fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
             self.nodes[slot] = wide;
         }
         self.stack_need = 7 * depth_max + 1;
@@ -648,32 +675,41 @@ impl WideBvh {
                         cur = node.child[first];
                         continue;
                     }
-                    // Two or more children: sort by entry distance, descend
-                    // into the nearest, push the others far-to-near.
-                    let key = |i: usize| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64;
-                    let mut keys = [0u64; 8];
-                    keys[0] = key(first);
-                    let mut n = 1;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let k = key(i);
-                        // Insertion sort, descending.
-                        let mut j = n;
-                        while j > 0 && keys[j - 1] < k {
-                            keys[j] = keys[j - 1];
-                            j -= 1;
-                        }
-                        keys[j] = k;
-                        n += 1;
-                    }
-                    debug_assert!(sp + n - 1 <= stack.len());
-                    for &k in &keys[..n - 1] {
-                        // SAFETY: `stack_need` bounds the depth (7 per level).
-                        unsafe { stack.get_unchecked_mut(sp).write(k) };
+                    // Two or more children: sorted by entry distance into
+                    // place on the stack (far-to-near), then the nearest is
+                    // popped and entered. The keys are made for all eight
+                    // lanes at once (SIMD) and each is stored whole: written
+                    // as two 32-bit halves, the sort's 64-bit reloads of
+                    // them missed store forwarding (single camera rays ran
+                    // 17% slower on B with the same instruction count).
+                    let keys: [u64; 8] = std::array::from_fn(|i| {
+                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
+                    });
+                    let key = |i: usize| keys[i];
+                    let base = sp;
+                    debug_assert!(sp + (mask.count_ones() as usize) < stack.len());
+                    // SAFETY: `stack_need` bounds the depth (7 per level, and
+                    // the one entered); entries `base..sp` were written here.
+                    unsafe {
+                        stack.get_unchecked_mut(sp).write(key(first));
                         sp += 1;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let k = key(i);
+                            // Insertion sort, descending.
+                            let mut j = sp;
+                            while j > base && stack.get_unchecked(j - 1).assume_init() < k {
+                                let up = stack.get_unchecked(j - 1).assume_init();
+                                stack.get_unchecked_mut(j).write(up);
+                                j -= 1;
+                            }
+                            stack.get_unchecked_mut(j).write(k);
+                            sp += 1;
+                        }
+                        sp -= 1;
+                        cur = stack.get_unchecked(sp).assume_init() as u32;
                     }
-                    cur = keys[n - 1] as u32;
                     continue;
                 }
             } else {
@@ -747,12 +783,7 @@ impl WideBvh {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            let leaves = node
-                .child
-                .iter()
-                .enumerate()
-                .fold(0u32, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
-            for i in Bits(mask & leaves) {
+            for i in Bits(mask & node.tri_leaves) {
                 let start = (node.child[i] & TRI_START_MASK) as usize;
                 let p = self.tris.as_ptr().wrapping_add(start) as *const i8;
                 // SAFETY: prefetches never fault; `start` indexes `tris`.
@@ -934,9 +965,27 @@ impl<'a> Packet<'a> {
 /// without AVX2 on purpose: inlined into the AVX-512 `Packet::new` this loop
 /// became seven 16-lane gathers, which a same-run profile showed stalling
 /// (half of `Packet::new`'s samples on the first gather's result); plain
-/// scalar moves are cheaper.
+/// scalar moves are cheaper. With AVX2 (and [`Ray`] laid out as eight
+/// floats), two 8×8 register transposes instead ([`rays_to_soa_avx2`]).
 #[inline(never)]
 fn rays_to_soa(
+    rays: &[Ray],
+    o: &mut [[f32; PACKET]; 3],
+    d: &mut [[f32; PACKET]; 3],
+    tmin: &mut [f32; PACKET],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if RAY_IS_8_FLOATS && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2; `Ray` is eight floats (checked).
+        unsafe { rays_to_soa_avx2(rays, o, d, tmin) };
+        return;
+    }
+    rays_to_soa_scalar(rays, o, d, tmin);
+}
+
+/// [`rays_to_soa`] by scalar moves (`tmin` past the rays is left as it is).
+#[inline(always)]
+fn rays_to_soa_scalar(
     rays: &[Ray],
     o: &mut [[f32; PACKET]; 3],
     d: &mut [[f32; PACKET]; 3],
@@ -953,6 +1002,65 @@ fn rays_to_soa(
             tmin[j] = ray.tmin;
         }
     }
+}
+
+/// `Ray` is `[o.x, o.y, o.z, d.x, d.y, d.z, tmin, tmax]` in memory (it is
+/// not `repr(C)`, so this is checked rather than assumed).
+const RAY_IS_8_FLOATS: bool = std::mem::size_of::<Ray>() == 32
+    && std::mem::offset_of!(Ray, o) == 0
+    && std::mem::offset_of!(Ray, d) == 12
+    && std::mem::offset_of!(Ray, tmin) == 24
+    && std::mem::offset_of!(Ray, tmax) == 28;
+
+/// [`rays_to_soa`] as two 8×8 transposes: eight rays' 32-byte records as
+/// eight rows, whose columns are then the SoA rows (the same bits). Same
+/// profile as above (T, `ours16:camera`): `rays_to_soa` was 2.8% of the
+/// samples, a quarter of them on the scalar moves' loads and stores.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn rays_to_soa_avx2(
+    rays: &[Ray],
+    o: &mut [[f32; PACKET]; 3],
+    d: &mut [[f32; PACKET]; 3],
+    tmin: &mut [f32; PACKET],
+) {
+    use std::arch::x86_64::*;
+    debug_assert!(RAY_IS_8_FLOATS && !rays.is_empty() && rays.len() <= PACKET);
+    let n = rays.len();
+    // SAFETY: every ray is 8 floats (RAY_IS_8_FLOATS); rows are 16 floats.
+    unsafe {
+        for g in 0..PACKET / 8 {
+            let row = |j: usize| {
+                let j = 8 * g + j;
+                _mm256_loadu_ps(&rays[if j < n { j } else { 0 }] as *const Ray as *const f32)
+            };
+            let (r0, r1, r2, r3, r4, r5, r6, r7) =
+                (row(0), row(1), row(2), row(3), row(4), row(5), row(6), row(7));
+            let (t0, t1) = (_mm256_unpacklo_ps(r0, r1), _mm256_unpackhi_ps(r0, r1));
+            let (t2, t3) = (_mm256_unpacklo_ps(r2, r3), _mm256_unpackhi_ps(r2, r3));
+            let (t4, t5) = (_mm256_unpacklo_ps(r4, r5), _mm256_unpackhi_ps(r4, r5));
+            let (t6, t7) = (_mm256_unpacklo_ps(r6, r7), _mm256_unpackhi_ps(r6, r7));
+            let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+            let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+            let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+            let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+            let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+            let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+            let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+            let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+            // Column k of the eight rows: field k (of the low s with the
+            // high s for k < 4, their upper halves for k >= 4).
+            let st = |dst: &mut [f32; PACKET], v| _mm256_storeu_ps(dst.as_mut_ptr().add(8 * g), v);
+            st(&mut o[0], _mm256_permute2f128_ps::<0x20>(s0, s4));
+            st(&mut o[1], _mm256_permute2f128_ps::<0x20>(s1, s5));
+            st(&mut o[2], _mm256_permute2f128_ps::<0x20>(s2, s6));
+            st(&mut d[0], _mm256_permute2f128_ps::<0x20>(s3, s7));
+            st(&mut d[1], _mm256_permute2f128_ps::<0x31>(s0, s4));
+            st(&mut d[2], _mm256_permute2f128_ps::<0x31>(s1, s5));
+            st(tmin, _mm256_permute2f128_ps::<0x31>(s2, s6));
+        }
+    }
+    tmin[n..].fill(f32::INFINITY);
 }
 
 /// [`finite_rcp`] of 16 lanes.
@@ -1308,33 +1416,38 @@ impl WideBvh {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test_node_interval(node, p, tmax, &mut tn);
-                let entry = |i: usize| {
+                // All eight keys at once, each then stored whole (see
+                // `closest_generic`).
+                let keys: [u64; 8] = std::array::from_fn(|i| {
                     let c = node.child[i];
                     let c = if c & LEAF == 0 { c } else { LEAF | (cur << 3) | i as u32 };
                     ((tn[i].max(0.0).to_bits() as u64) << 32) | c as u64
-                };
+                });
+                let entry = |i: usize| keys[i];
                 if mask != 0 {
-                    let mut keys = [0u64; 8];
-                    let mut n = 0;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        let k = entry(i);
-                        let mut j = n;
-                        while j > 0 && keys[j - 1] < k {
-                            keys[j] = keys[j - 1];
-                            j -= 1;
+                    // Sorted far-to-near into place on the stack, as in
+                    // `closest_generic`; the nearest is popped and entered.
+                    let base = sp;
+                    debug_assert!(sp + mask.count_ones() as usize <= stack.len());
+                    // SAFETY: `stack_need` bounds the depth (7 per level, and
+                    // the one entered); entries `base..sp` were written here.
+                    unsafe {
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            let k = entry(i);
+                            let mut j = sp;
+                            while j > base && stack.get_unchecked(j - 1).assume_init() < k {
+                                let up = stack.get_unchecked(j - 1).assume_init();
+                                stack.get_unchecked_mut(j).write(up);
+                                j -= 1;
+                            }
+                            stack.get_unchecked_mut(j).write(k);
+                            sp += 1;
                         }
-                        keys[j] = k;
-                        n += 1;
+                        sp -= 1;
+                        cur = stack.get_unchecked(sp).assume_init() as u32;
                     }
-                    debug_assert!(sp + n - 1 <= stack.len());
-                    for &k in &keys[..n - 1] {
-                        // SAFETY: `stack_need` bounds the depth (7 per level).
-                        unsafe { stack.get_unchecked_mut(sp).write(k) };
-                        sp += 1;
-                    }
-                    cur = keys[n - 1] as u32;
                     continue;
                 }
             } else {
@@ -1676,6 +1789,36 @@ mod tests {
             }
         }
         assert!(checked > 1000, "too few children entered: {checked}");
+    }
+
+    /// The AVX2 transpose of a packet's rays gives the scalar copy's bits,
+    /// for every packet size (lanes past the last ray: ray 0, `tmin = inf`).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn ray_transpose_matches_the_scalar_copy() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        const { assert!(RAY_IS_8_FLOATS) };
+        use crate::render::sampler::Sampler;
+        let mut s = Sampler::new(5, 0, 0, 0);
+        let mut u = || 4.0 * s.next_1d() - 2.0;
+        let rays: Vec<Ray> = (0..PACKET)
+            .map(|_| Ray { o: Vec3::new(u(), u(), u()), d: Vec3::new(u(), u(), u()), tmin: u(), tmax: u() })
+            .collect();
+        for n in 1..=PACKET {
+            let mut want = ([[0.0; PACKET]; 3], [[0.0; PACKET]; 3], [f32::INFINITY; PACKET]);
+            rays_to_soa_scalar(&rays[..n], &mut want.0, &mut want.1, &mut want.2);
+            let mut got = ([[1.0; PACKET]; 3], [[1.0; PACKET]; 3], [1.0; PACKET]);
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { rays_to_soa_avx2(&rays[..n], &mut got.0, &mut got.1, &mut got.2) };
+            let bits = |x: &[f32]| x.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            for a in 0..3 {
+                assert_eq!(bits(&got.0[a]), bits(&want.0[a]), "o[{a}], {n} rays");
+                assert_eq!(bits(&got.1[a]), bits(&want.1[a]), "d[{a}], {n} rays");
+            }
+            assert_eq!(bits(&got.2), bits(&want.2), "tmin, {n} rays");
+        }
     }
 
     /// The AVX-512, AVX2-only and portable paths (single rays, packets,
