@@ -363,10 +363,7 @@ impl WideBvh {
     // ray, yet faster: same-run ratios to Embree, three A/Bs of 3-4 rounds,
     // medians, bounce A +4/+9/+7%, B +8/+9/+6%, C +14/+2/0%, T +6/-1/+2%;
     // shadow and camera within noise (-8..+11%, about +1% on average); 0.25
-    // and 1 were no better. The cost is on tiny trees: K (25 primitives)
-    // becomes one node of 8 leaves instead of 2 nodes, its bounce rays test
-    // 0.85 blocks instead of 0.45 and run 12% slower (1.88 -> 1.65x Embree),
-    // shadow rays 5% (1.19 -> 1.13x; 3 interleaved rounds vs e3d2f0f). Measured and dropped: a per-leaf cost (`area *
+    // and 1 were no better. Measured and dropped: a per-leaf cost (`area *
     // (c + blocks)`, c = 0.5, 1, 2), which scales every leaf alike and so
     // made more inner nodes and more leaves, no gain.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
