@@ -351,27 +351,12 @@ impl WideBvh {
     // cost of subtree `n` spread over at most `i + 1` child slots of a wide
     // node, each slot a leaf or a wide node of its own. SAH constants as
     // Embree's builder: 1 per node test and 1 per 4-triangle block; another
-    // primitive (sphere, patch piece) counts as 2 blocks. Opening a BVH2
-    // node into two or more slots of a wide node costs `C_SPLIT` times its
-    // area, as a binary split costs a traversal step in Embree's top-down
-    // SAH: the slots of a wide node are not free (each entered child is
-    // keyed, sorted, pushed and popped), and without this charge the DP
-    // spread triangles over many slots (2.65 per block on B, Embree 3.75).
-    //
-    // C_SPLIT = 0.5 on B: 5973 -> 4263 nodes, 37688 -> 30433 blocks (3.3
-    // triangles each), bounce rays 8.0 -> 7.6 nodes and 2.2 -> 2.9 blocks per
-    // ray, yet faster: same-run ratios to Embree, three A/Bs of 3-4 rounds,
-    // medians, bounce A +4/+9/+7%, B +8/+9/+6%, C +14/+2/0%, T +6/-1/+2%;
-    // shadow and camera within noise (-8..+11%, about +1% on average); 0.25
-    // and 1 were no better. Measured and dropped: a per-leaf cost (`area *
-    // (c + blocks)`, c = 0.5, 1, 2), which scales every leaf alike and so
-    // made more inner nodes and more leaves, no gain.
+    // primitive (sphere, patch piece) counts as 2 blocks.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
         const C_BLOCK: f32 = 1.0;
         const C_OTHER: f32 = 2.0;
-        const C_SPLIT: f32 = 0.5;
         const MAX_LEAF_TRIS: u32 = 8;
         const MAX_LEAF_OTHERS: u32 = 4;
         let nodes = &bvh2.nodes;
@@ -417,7 +402,7 @@ impl WideBvh {
             let mut dist_k = [0u8; W];
             for i in 1..W {
                 for k in 0..i {
-                    let c = l.cost[k] + r.cost[i - 1 - k] + area * C_SPLIT;
+                    let c = l.cost[k] + r.cost[i - 1 - k];
                     if c < dist[i] {
                         dist[i] = c;
                         dist_k[i] = k as u8 + 1;
