@@ -352,6 +352,15 @@ impl WideBvh {
     // node, each slot a leaf or a wide node of its own. SAH constants as
     // Embree's builder: 1 per node test and 1 per 4-triangle block; another
     // primitive (sphere, patch piece) counts as 2 blocks.
+    //
+    // Measured and dropped (kernel3, ae93a78): charging half a node test
+    // per binary split spread over a wide node's slots packs leaves fuller
+    // (B: 2.65 -> 3.3 triangles per block) and sped bounce rays on A-T up
+    // by 0-14% of Embree, but a room seen from inside (the Cornell box,
+    // bench scene K) collapses into one node of wide leaves: K's bounce rays
+    // -12%, and the renderer's Cornell box +9.4% instructions (callgrind,
+    // 32x32 16 spp; tea set render -0.6%). A per-leaf cost
+    // `area * (c + blocks)`, c = 0.5, 1, 2, gave more nodes and no gain.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
