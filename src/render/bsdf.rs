@@ -812,10 +812,41 @@ impl Bsdf {
     /// Every lobe is a Dirac delta: light sampling is pointless.
     #[inline]
     pub fn is_delta(&self) -> bool {
+        // Not recursive here, so it inlines at the shading loop (a call
+        // there cost ~21 instructions per vertex).
         match self {
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => true,
-            Bsdf::TwoSided { front, back } => front.is_delta() && back.is_delta(),
+            Bsdf::TwoSided { .. } => self.is_delta_two_sided(),
             _ => false,
+        }
+    }
+
+    #[inline(never)]
+    fn is_delta_two_sided(&self) -> bool {
+        match self {
+            Bsdf::TwoSided { front, back } => front.is_delta() && back.is_delta(),
+            _ => self.is_delta(),
+        }
+    }
+
+    /// Whether any of its values depends on the surface coordinates (a
+    /// texture that is not constant): if not, `uv` may be anything.
+    pub fn reads_uv(&self) -> bool {
+        let textured = |t: &[&Texture]| t.iter().any(|t| !t.is_constant());
+        match self {
+            Bsdf::Diffuse { reflectance } => textured(&[reflectance]),
+            Bsdf::Conductor { specular_reflectance, .. }
+            | Bsdf::RoughConductor { specular_reflectance, .. } => textured(&[specular_reflectance]),
+            Bsdf::Dielectric { specular_reflectance, specular_transmittance, .. }
+            | Bsdf::ThinDielectric { specular_reflectance, specular_transmittance, .. }
+            | Bsdf::RoughDielectric { specular_reflectance, specular_transmittance, .. } => {
+                textured(&[specular_reflectance, specular_transmittance])
+            }
+            Bsdf::Plastic { diffuse_reflectance, specular_reflectance, .. }
+            | Bsdf::RoughPlastic { diffuse_reflectance, specular_reflectance, .. } => {
+                textured(&[diffuse_reflectance, specular_reflectance])
+            }
+            Bsdf::TwoSided { front, back } => front.reads_uv() || back.reads_uv(),
         }
     }
 

@@ -305,6 +305,8 @@ pub struct SurfaceInteraction {
     pub ng: Vec3,
     /// Shading frame.
     pub frame: Frame,
+    /// Surface coordinates; zero from [`World::shading_interaction`] on a
+    /// shape where nothing reads them.
     pub uv: Vec2,
     pub shape: u32,
     /// The accel hit this interaction shades (its primitive and local
@@ -406,8 +408,10 @@ impl MeshLight {
         Some(EmitterSample { wi, dist, pdf, weight: self.radiance / pdf, delta: false })
     }
 
-    /// [`MeshLight::sample`] for 8 points at once, as 8-lane loops the
-    /// compiler vectorises (same operations per lane, so the same bits).
+    /// [`MeshLight::sample`] for 8 points at once, then
+    /// [`finish_emitter_sample`] with a choice probability of 1 (the light
+    /// is the only emitter), as 8-lane loops the compiler vectorises (same
+    /// operations per lane, so the same bits; `x * 1` and `x / 1` are `x`).
     fn sample8(&self, p: &[Vec3; 8], u: &[Vec2; 8], out: &mut [Option<EmitterSample>]) {
         // Triangle choice and corners (scalar gathers)
         let mut su = [0.0f32; 8];
@@ -447,16 +451,57 @@ impl MeshLight {
             dist[i] = d;
             pdf[i] = d2 * self.pdf_area / cos;
         }
+        // The weight and `finish_emitter_sample`'s test, lane-wise
+        let mut weight = [[0.0f32; 8]; 3];
+        let radiance = self.radiance.to_array();
+        for i in 0..8 {
+            for c in 0..3 {
+                weight[c][i] = radiance[c] / pdf[i];
+            }
+            let finite = weight[0][i].is_finite() & weight[1][i].is_finite() & weight[2][i].is_finite();
+            ok[i] &= !(pdf[i].is_nan() | (pdf[i] <= 0.0)) & finite;
+        }
         for i in 0..out.len().min(8) {
             out[i] = ok[i].then(|| EmitterSample {
                 wi: Vec3::new(wi[0][i], wi[1][i], wi[2][i]),
                 dist: dist[i],
                 pdf: pdf[i],
-                weight: self.radiance / pdf[i],
+                weight: Vec3::new(weight[0][i], weight[1][i], weight[2][i]),
                 delta: false,
             });
         }
     }
+}
+
+/// Scenes with up to this many shapes look a hit's shape up by one vector
+/// compare instead of a binary search.
+const SMALL_SHAPES: usize = 16;
+
+/// [`World::small_starts`] for `prim_order`.
+fn small_starts(prim_order: &[(u32, u32)]) -> Option<[u32; SMALL_SHAPES]> {
+    if prim_order.len() > SMALL_SHAPES {
+        return None;
+    }
+    let mut starts = [u32::MAX; SMALL_SHAPES];
+    for (s, &(p, _)) in starts.iter_mut().zip(prim_order) {
+        *s = p;
+    }
+    Some(starts)
+}
+
+/// [`World::reads_uv`] for `shapes`.
+fn shapes_reading_uv(shapes: &[WorldShape], bsdfs: &[Bsdf], emitters: &[Emitter]) -> Vec<bool> {
+    shapes
+        .iter()
+        .map(|shape| {
+            let bsdf = bsdfs.get(shape.bsdf as usize).is_none_or(Bsdf::reads_uv);
+            let emitter = shape.emitter.is_some_and(|e| match &emitters[e as usize] {
+                Emitter::Area { radiance, .. } => !radiance.is_constant(),
+                _ => true,
+            });
+            bsdf || emitter
+        })
+        .collect()
 }
 
 /// A scene prepared for rendering.
@@ -476,6 +521,12 @@ pub struct World {
     /// `(first_prim, shape)` sorted by `first_prim`: native subdivision
     /// faces are numbered after all other primitives.
     prim_order: Vec<(u32, u32)>,
+    /// With at most [`SMALL_SHAPES`] shapes, `prim_order`'s starts padded
+    /// with `u32::MAX`, so [`World::shape_of`] is one vector compare.
+    small_starts: Option<[u32; SMALL_SHAPES]>,
+    /// Per shape: whether anything reads the uv of its hits (a textured
+    /// BSDF or emitter); see [`World::shading_interaction`].
+    reads_uv: Vec<bool>,
     /// Radius of a sphere around the scene (for directional lights' offsets).
     pub scene_radius: f32,
 }
@@ -580,6 +631,7 @@ impl World {
             shapes.iter().enumerate().map(|(i, s)| (s.first_prim, i as u32)).collect();
         prim_order.sort_by_key(|&(p, i)| (p, i));
         let scene_radius = if bounds.is_empty() { 1.0 } else { 0.5 * bounds.diagonal().length() + 1.0 };
+        let reads_uv = shapes_reading_uv(&shapes, &scene.bsdfs, &scene.emitters);
         let env_samplers = scene
             .emitters
             .iter()
@@ -611,18 +663,28 @@ impl World {
             mesh_lights,
             infinite,
             num_primitives: accel.num_primitives(),
+            small_starts: small_starts(&prim_order),
             prim_order,
+            reads_uv,
             accel,
             scene_radius,
         })
     }
 
     /// The shape owning primitive `prim`.
+    #[inline]
     fn shape_of(&self, prim: u32) -> usize {
         // Among shapes starting at or before `prim`, the last one; shapes
         // with no primitives share a start with the next, which wins.
-        let k = self.prim_order.partition_point(|&(p, _)| p <= prim) - 1;
-        self.prim_order[k].1 as usize
+        let below = match &self.small_starts {
+            // The starts are sorted, so those `<= prim` are a prefix:
+            // counting them (16 lanes, no branch) is the binary search's
+            // answer, without its chain of dependent loads.
+            Some(starts) => starts.iter().map(|&p| (p <= prim) as u32).sum::<u32>() as usize,
+            None => self.prim_order.partition_point(|&(p, _)| p <= prim),
+        };
+        debug_assert!(below >= 1 && below <= self.prim_order.len());
+        self.prim_order[below - 1].1 as usize
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
@@ -631,7 +693,21 @@ impl World {
 
     /// The shading frame of a kept hit.
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        self.interaction_with(ray, hit, true)
+    }
+
+    /// [`World::interaction`] for shading: the same, except that `uv` is
+    /// left zero on shapes where nothing reads it (constant BSDF and
+    /// emitter textures), which saves a sphere's `atan2` and `acos` and a
+    /// mesh's uv fetches. The image does not change.
+    #[inline]
+    pub fn shading_interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        self.interaction_with(ray, hit, false)
+    }
+
+    fn interaction_with(&self, ray: &Ray, hit: &Hit, all_uv: bool) -> SurfaceInteraction {
         let si = self.shape_of(hit.prim);
+        let want_uv = all_uv || self.reads_uv[si];
         let shape = &self.shapes[si];
         let local = hit.prim - shape.first_prim;
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
@@ -656,7 +732,9 @@ impl World {
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;
                 let ng = face_normals[local] * flip;
-                let uv = if uvs.is_empty() {
+                let uv = if !want_uv {
+                    Vec2::ZERO
+                } else if uvs.is_empty() {
                     Vec2::new(b1, b2)
                 } else {
                     uvs[i0] * b0 + uvs[i1] * b1 + uvs[i2] * b2
@@ -713,12 +791,13 @@ impl World {
                 let n = dir * flip;
                 // Mitsuba's sphere uv: (phi / 2pi, theta / pi) in object space.
                 let lo = object_from_world.transform_vector3(dir).normalize_or_zero();
-                let phi = lo.y.atan2(lo.x);
-                let phi = if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi };
-                let uv = Vec2::new(
-                    phi / (2.0 * std::f32::consts::PI),
-                    lo.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
-                );
+                let uv = if want_uv {
+                    let phi = lo.y.atan2(lo.x);
+                    let phi = if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi };
+                    Vec2::new(phi / (2.0 * std::f32::consts::PI), lo.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI)
+                } else {
+                    Vec2::ZERO
+                };
                 let dpdu = world_from_object.transform_vector3(Vec3::new(-lo.y, lo.x, 0.0));
                 SurfaceInteraction {
                     p,
@@ -835,16 +914,13 @@ impl World {
             }
             return;
         };
-        let pick = self.pick_prob();
+        debug_assert_eq!(self.pick_prob(), 1.0);
         let (mut pc, mut uc) = ([Vec3::ZERO; 8], [Vec2::ZERO; 8]);
         for (k, o) in out.chunks_mut(8).enumerate() {
             let n = o.len();
             pc[..n].copy_from_slice(&p[8 * k..8 * k + n]);
             uc[..n].copy_from_slice(&u2[8 * k..8 * k + n]);
             light.sample8(&pc, &uc, o);
-            for s in o.iter_mut() {
-                *s = s.and_then(|s| finish_emitter_sample(s, pick));
-            }
         }
     }
 
@@ -1032,6 +1108,8 @@ mod tests {
             accel,
             scene_radius: 10.0,
             prim_order: vec![(0, 0)],
+            small_starts: small_starts(&[(0, 0)]),
+            reads_uv: vec![true],
         }
     }
 
