@@ -101,9 +101,21 @@ struct Path {
     prev_p: Vec3,
     prev_pdf: f32,
     prev_delta: bool,
-    /// The vertex to shade next.
-    si: Option<SurfaceInteraction>,
+    /// The vertex to shade next (meaningful while the path is in
+    /// `Batch::active`; written in place by the hit loops).
+    si: SurfaceInteraction,
 }
+
+/// A placeholder for [`Path::si`] before the camera ray's hit.
+const NO_INTERACTION: SurfaceInteraction = SurfaceInteraction {
+    p: Vec3::ZERO,
+    t: 0.0,
+    ng: Vec3::ZERO,
+    frame: crate::math::Frame { s: Vec3::X, t: Vec3::Y, n: Vec3::Z },
+    uv: Vec2::ZERO,
+    shape: 0,
+    hit: Hit { t: 0.0, prim: 0, uv: Vec2::ZERO },
+};
 
 /// What one sample returns: radiance, alpha and first-hit data.
 #[derive(Clone, Copy, Debug, Default)]
@@ -187,23 +199,26 @@ fn trace_batch(
     batch.active.clear();
     for (j, path) in batch.paths.iter_mut().enumerate() {
         let ray = path.ray;
-        let hit = batch.hits[j].map(|h| world.interaction(&ray, &h));
         let res = &mut out[j];
-        res.alpha = if hit.is_some() || !world.infinite.is_empty() { 1.0 } else { 0.0 };
-        // Directly visible emitters.
-        if !s.hide_emitters {
-            match &hit {
-                Some(si) => path.l += world.emitted(si, -ray.d),
-                None => path.l += world.environment(ray.d),
-            }
-        }
-        if let Some(si) = &hit {
-            let bsdf = &world.bsdfs[world.shapes[si.shape as usize].bsdf as usize];
-            res.first = FirstHit { albedo: bsdf.albedo(si.uv), normal: si.frame.n, depth: si.t };
-            batch.active.push(j as u32);
-        }
         path.depth = 1;
-        path.si = hit;
+        let Some(h) = &batch.hits[j] else {
+            res.alpha = if !world.infinite.is_empty() { 1.0 } else { 0.0 };
+            // A directly visible environment.
+            if !s.hide_emitters {
+                path.l += world.environment(ray.d);
+            }
+            continue;
+        };
+        path.si = world.shading_interaction(&ray, h);
+        let si = &path.si;
+        res.alpha = 1.0;
+        // A directly visible emitter.
+        if !s.hide_emitters {
+            path.l += world.emitted(si, -ray.d);
+        }
+        let bsdf = &world.bsdfs[world.shapes[si.shape as usize].bsdf as usize];
+        res.first = FirstHit { albedo: bsdf.albedo(si.uv), normal: si.frame.n, depth: si.t };
+        batch.active.push(j as u32);
     }
 
     while !batch.active.is_empty() {
@@ -216,7 +231,7 @@ fn trace_batch(
         batch.shade_u.clear();
         for &j in &batch.active {
             let path = &mut batch.paths[j as usize];
-            let Some(si) = path.si.as_ref() else { continue };
+            let si = &path.si;
             if path.depth >= max_depth {
                 continue;
             }
@@ -237,15 +252,11 @@ fn trace_batch(
         batch.emit_u1.clear();
         batch.emit_u2.clear();
         for (k, (v, u)) in batch.shade.iter().zip(&batch.shade_u).enumerate() {
-            let path = &batch.paths[v.path as usize];
-            match path.si.as_ref() {
-                Some(si) if !world.bsdfs[v.bsdf as usize].is_delta() => {
-                    batch.emit.push(k as u32);
-                    batch.emit_p.push(si.p);
-                    batch.emit_u1.push(u[0]);
-                    batch.emit_u2.push(Vec2::new(u[1], u[2]));
-                }
-                _ => {}
+            if !world.bsdfs[v.bsdf as usize].is_delta() {
+                batch.emit.push(k as u32);
+                batch.emit_p.push(batch.paths[v.path as usize].si.p);
+                batch.emit_u1.push(u[0]);
+                batch.emit_u2.push(Vec2::new(u[1], u[2]));
             }
         }
         world.sample_emitters(&batch.emit_p, &batch.emit_u1, &batch.emit_u2, &mut batch.emit_es);
@@ -257,7 +268,8 @@ fn trace_batch(
         for (&k, es) in batch.emit.iter().zip(&batch.emit_es) {
             let v = &batch.shade[k as usize];
             let path = &batch.paths[v.path as usize];
-            let (Some(es), Some(si)) = (es, path.si.as_ref()) else { continue };
+            let Some(es) = es else { continue };
+            let si = &path.si;
             let bsdf = &world.bsdfs[v.bsdf as usize];
             let wi = si.frame.to_local(es.wi);
             // MIS only for non-delta emitters; the pdf comes with f then.
@@ -275,7 +287,7 @@ fn trace_batch(
         batch.next.clear();
         for (v, u) in batch.shade.iter().zip(&batch.shade_u) {
             let path = &mut batch.paths[v.path as usize];
-            let Some(si) = path.si.as_ref() else { continue };
+            let si = &path.si;
             let bsdf = &world.bsdfs[v.bsdf as usize];
             let Some(bs) = bsdf.sample(v.wo, si.uv, u[3], Vec2::new(u[4], u[5])) else { continue };
             path.throughput *= bs.weight;
@@ -318,17 +330,22 @@ fn trace_batch(
         for (k, &j) in batch.next.iter().enumerate() {
             let path = &mut batch.paths[j as usize];
             let d = path.d;
-            let hit = batch.next_hits[k].map(|h| world.interaction(&path.ray, &h));
-            let le = match &hit {
-                Some(next) => world.emitted(next, -d),
+            // The new vertex replaces the one shaded (its point is in
+            // `prev_p`); a path that ends here leaves `active`.
+            let hit = batch.next_hits[k].as_ref();
+            if let Some(h) = hit {
+                path.si = world.shading_interaction(&path.ray, h);
+            }
+            let le = match hit {
+                Some(_) => world.emitted(&path.si, -d),
                 None => world.environment(d),
             };
             if le != Vec3::ZERO {
                 let w = if path.prev_delta {
                     1.0
                 } else {
-                    let pdf_light = match &hit {
-                        Some(next) => world.pdf_emitter_area(path.prev_p, next),
+                    let pdf_light = match hit {
+                        Some(_) => world.pdf_emitter_area(path.prev_p, &path.si),
                         None => world.pdf_environment(d),
                     };
                     mis_weight(path.prev_pdf, pdf_light)
@@ -347,7 +364,6 @@ fn trace_batch(
                 }
                 path.throughput /= q;
             }
-            path.si = hit;
             batch.active.push(j);
         }
     }
@@ -673,7 +689,7 @@ fn render_tile(
                                 prev_p: Vec3::ZERO,
                                 prev_pdf: 0.0,
                                 prev_delta: false,
-                                si: None,
+                                si: NO_INTERACTION,
                             });
                             positions.push(pos);
                         }
