@@ -172,10 +172,12 @@ struct Batch {
 /// of the active list. Per path, the random numbers, their order and every
 /// arithmetic step are those of a path traced alone (Mitsuba's `path`
 /// integrator: emitter sampling with MIS, BSDF sampling, Russian roulette
-/// past `rr_depth`), so the result does not depend on the batch.
+/// past `rr_depth`), so the result does not depend on the batch. The
+/// first hit's albedo is evaluated only with `albedo_aov`.
 fn trace_batch(
     world: &World,
     s: &IntegratorSettings,
+    albedo_aov: bool,
     batch: &mut Batch,
     out: &mut Vec<SampleResult>,
     rays: &mut u64,
@@ -216,8 +218,12 @@ fn trace_batch(
         if !s.hide_emitters {
             path.l += world.emitted(si, -ray.d);
         }
-        let bsdf = &world.bsdfs[world.shapes[si.shape as usize].bsdf as usize];
-        res.first = FirstHit { albedo: bsdf.albedo(si.uv), normal: si.frame.n, depth: si.t };
+        let albedo = if albedo_aov {
+            world.bsdfs[world.shapes[si.shape as usize].bsdf as usize].albedo(si.uv)
+        } else {
+            Vec3::ZERO
+        };
+        res.first = FirstHit { albedo, normal: si.frame.n, depth: si.t };
         batch.active.push(j as u32);
     }
 
@@ -697,7 +703,7 @@ fn render_tile(
                 }
             }
         }
-        trace_batch(world, job.integrator, batch, results, &mut acc.stats.rays);
+        trace_batch(world, job.integrator, job.aovs.albedo, batch, results, &mut acc.stats.rays);
         // Accumulate in pixel order, samples in order within a pixel (the
         // order is fixed per tile, so the image does not depend on threads).
         for py in acc.py0..acc.py1 {

@@ -473,20 +473,23 @@ impl MeshLight {
     }
 }
 
-/// Scenes with up to this many shapes look a hit's shape up by one vector
-/// compare instead of a binary search.
-const SMALL_SHAPES: usize = 16;
+/// Scenes with up to this many primitives look a hit's shape up in a table
+/// (at most 16 KiB) instead of by a binary search.
+const SMALL_SCENE: usize = 4096;
 
-/// [`World::small_starts`] for `prim_order`.
-fn small_starts(prim_order: &[(u32, u32)]) -> Option<[u32; SMALL_SHAPES]> {
-    if prim_order.len() > SMALL_SHAPES {
-        return None;
+/// [`World::prim_shape`] for `prim_order` and `num_primitives`.
+fn prim_shapes(prim_order: &[(u32, u32)], num_primitives: usize) -> Vec<u32> {
+    if num_primitives > SMALL_SCENE {
+        return Vec::new();
     }
-    let mut starts = [u32::MAX; SMALL_SHAPES];
-    for (s, &(p, _)) in starts.iter_mut().zip(prim_order) {
-        *s = p;
+    // Later entries overwrite earlier ones at a shared start, as the
+    // binary search picks the last shape starting at or before `prim`.
+    let mut table = vec![0; num_primitives];
+    for (k, &(p, shape)) in prim_order.iter().enumerate() {
+        let end = prim_order.get(k + 1).map_or(num_primitives, |&(q, _)| q as usize).min(num_primitives);
+        table[(p as usize).min(end)..end].fill(shape);
     }
-    Some(starts)
+    table
 }
 
 /// [`World::reads_uv`] for `shapes`.
@@ -521,9 +524,9 @@ pub struct World {
     /// `(first_prim, shape)` sorted by `first_prim`: native subdivision
     /// faces are numbered after all other primitives.
     prim_order: Vec<(u32, u32)>,
-    /// With at most [`SMALL_SHAPES`] shapes, `prim_order`'s starts padded
-    /// with `u32::MAX`, so [`World::shape_of`] is one vector compare.
-    small_starts: Option<[u32; SMALL_SHAPES]>,
+    /// With at most [`SMALL_SCENE`] primitives, each primitive's shape, so
+    /// [`World::shape_of`] is one load (empty otherwise).
+    prim_shape: Vec<u32>,
     /// Per shape: whether anything reads the uv of its hits (a textured
     /// BSDF or emitter); see [`World::shading_interaction`].
     reads_uv: Vec<bool>,
@@ -663,7 +666,7 @@ impl World {
             mesh_lights,
             infinite,
             num_primitives: accel.num_primitives(),
-            small_starts: small_starts(&prim_order),
+            prim_shape: prim_shapes(&prim_order, accel.num_primitives()),
             prim_order,
             reads_uv,
             accel,
@@ -676,15 +679,11 @@ impl World {
     fn shape_of(&self, prim: u32) -> usize {
         // Among shapes starting at or before `prim`, the last one; shapes
         // with no primitives share a start with the next, which wins.
-        let below = match &self.small_starts {
-            // The starts are sorted, so those `<= prim` are a prefix:
-            // counting them (16 lanes, no branch) is the binary search's
-            // answer, without its chain of dependent loads.
-            Some(starts) => starts.iter().map(|&p| (p <= prim) as u32).sum::<u32>() as usize,
-            None => self.prim_order.partition_point(|&(p, _)| p <= prim),
-        };
-        debug_assert!(below >= 1 && below <= self.prim_order.len());
-        self.prim_order[below - 1].1 as usize
+        if let Some(&shape) = self.prim_shape.get(prim as usize) {
+            return shape as usize;
+        }
+        let k = self.prim_order.partition_point(|&(p, _)| p <= prim) - 1;
+        self.prim_order[k].1 as usize
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
@@ -1108,7 +1107,7 @@ mod tests {
             accel,
             scene_radius: 10.0,
             prim_order: vec![(0, 0)],
-            small_starts: small_starts(&[(0, 0)]),
+            prim_shape: Vec::new(),
             reads_uv: vec![true],
         }
     }
@@ -1180,6 +1179,19 @@ mod tests {
             "irradiance {e} ± {e_sd} vs {e_exact}"
         );
         assert!(checked > n / 50, "{checked}");
+    }
+
+    /// The per-primitive shape table gives what the binary search over
+    /// the shapes' starts gives, including around empty shapes.
+    #[test]
+    fn shape_table_matches_the_binary_search() {
+        let order = [(0, 0), (3, 1), (3, 2), (5, 3), (9, 4), (9, 5)];
+        let table = prim_shapes(&order, 12);
+        for prim in 0..12u32 {
+            let k = order.partition_point(|&(p, _)| p <= prim) - 1;
+            assert_eq!(table[prim as usize], order[k].1, "prim {prim}");
+        }
+        assert!(prim_shapes(&order, SMALL_SCENE + 1).is_empty());
     }
 
     #[test]
