@@ -701,6 +701,28 @@ impl World {
     /// mesh's uv fetches. The image does not change.
     #[inline]
     pub fn shading_interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        // Inline fast path: a flat mesh (frame per triangle) whose uv
+        // nothing reads, with `interaction_with`'s arithmetic. The general
+        // function's frame (f64 patch and sphere paths) and call cost ~40
+        // instructions per hit.
+        let si = self.shape_of(hit.prim);
+        let shape = &self.shapes[si];
+        if let WorldGeometry::Mesh { positions, indices, face_normals, face_frames, .. } = &shape.geometry
+            && !face_frames.is_empty()
+            && !self.reads_uv[si]
+        {
+            let local = (hit.prim - shape.first_prim) as usize;
+            let flip = if shape.flip_normals { -1.0 } else { 1.0 };
+            let [i0, i1, i2] = indices[local];
+            let (p0, p1, p2) = (positions[i0 as usize], positions[i1 as usize], positions[i2 as usize]);
+            let (b1, b2) = (hit.uv.x, hit.uv.y);
+            let b0 = 1.0 - b1 - b2;
+            let p = p0 * b0 + p1 * b1 + p2 * b2;
+            let ng = face_normals[local] * flip;
+            let f = &face_frames[local];
+            let frame = Frame { s: f.s, t: f.t * flip, n: f.n * flip };
+            return SurfaceInteraction { p, t: hit.t, ng, frame, uv: Vec2::ZERO, shape: si as u32, hit: *hit };
+        }
         self.interaction_with(ray, hit, false)
     }
 
