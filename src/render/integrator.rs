@@ -10,6 +10,7 @@
 //! vertex per step, with camera rays, shading, shadow rays and continuation
 //! rays each in a loop of its own over the live paths (`trace_batch`).
 
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -474,14 +475,22 @@ pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film,
         .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
         .map(|(tx, ty)| TileAcc::new(job, tx, ty, pad))
         .collect();
+    // Per thread, for the whole render: `for_each_init` would build them
+    // per rayon job (about twice per pass and thread), regrowing every
+    // batch buffer (~0.4 MB) by reallocation and copies each time.
+    let scratch: Vec<Mutex<TileScratch>> =
+        (0..rayon::current_num_threads().max(1)).map(|_| Mutex::default()).collect();
     let mut spp_done = 0;
     let mut last_checkpoint = Instant::now();
     for (s0, s1) in pass_ranges(job.spp) {
         if control.cancel.load(Ordering::Relaxed) {
             break;
         }
-        tiles.par_iter_mut().for_each_init(TileScratch::default, |scratch, acc| {
-            render_tile(world, job, &generator, acc, scratch, s0, s1);
+        tiles.par_iter_mut().for_each(|acc| {
+            // This thread's buffers (never contended: one per thread).
+            let k = rayon::current_thread_index().unwrap_or(0) % scratch.len();
+            let mut scratch = scratch[k].lock().unwrap_or_else(|e| e.into_inner());
+            render_tile(world, job, &generator, acc, &mut scratch, s0, s1);
             (control.progress)(((acc.px1 - acc.px0) * (acc.py1 - acc.py0) * (s1 - s0)) as u64);
         });
         spp_done = s1;
