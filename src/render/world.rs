@@ -721,7 +721,15 @@ impl World {
             let ng = face_normals[local] * flip;
             let f = &face_frames[local];
             let frame = Frame { s: f.s, t: f.t * flip, n: f.n * flip };
-            return SurfaceInteraction { p, t: hit.t, ng, frame, uv: Vec2::ZERO, shape: si as u32, hit: *hit };
+            return SurfaceInteraction {
+                p,
+                t: hit.t,
+                ng,
+                frame,
+                uv: Vec2::ZERO,
+                shape: si as u32,
+                hit: *hit,
+            };
         }
         self.interaction_with(ray, hit, false)
     }
@@ -815,7 +823,10 @@ impl World {
                 let uv = if want_uv {
                     let phi = lo.y.atan2(lo.x);
                     let phi = if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi };
-                    Vec2::new(phi / (2.0 * std::f32::consts::PI), lo.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI)
+                    Vec2::new(
+                        phi / (2.0 * std::f32::consts::PI),
+                        lo.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
+                    )
                 } else {
                     Vec2::ZERO
                 };
