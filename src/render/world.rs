@@ -336,6 +336,8 @@ pub struct EmitterSample {
 #[derive(Clone, Debug)]
 struct MeshLight {
     p0: Vec<Vec3>,
+    /// Per triangle `p0, p1, p2, n` as 12 floats, for [`MeshLight::sample8`]'s gathers.
+    corners: Vec<[f32; 12]>,
     p1: Vec<Vec3>,
     p2: Vec<Vec3>,
     n: Vec<Vec3>,
@@ -368,7 +370,7 @@ impl MeshLight {
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
         let corner = |k: usize| indices.iter().map(|t| positions[t[k] as usize]).collect::<Vec<Vec3>>();
         // The emitting side, as `sample_shape_point`.
-        let n = (0..indices.len())
+        let n: Vec<Vec3> = (0..indices.len())
             .map(|t| {
                 let ng = face_normals[t] * flip;
                 let ns = if normals.is_empty() { ng } else { face_frames[t].n * flip };
@@ -376,6 +378,17 @@ impl MeshLight {
             })
             .collect();
         Some(MeshLight {
+            corners: (0..indices.len())
+                .map(|t| {
+                    let v = [positions[indices[t][0] as usize], positions[indices[t][1] as usize]];
+                    let w = [positions[indices[t][2] as usize], n[t]];
+                    let mut f = [0.0; 12];
+                    for (k, p) in v.iter().chain(&w).enumerate() {
+                        f[3 * k..3 * k + 3].copy_from_slice(&p.to_array());
+                    }
+                    f
+                })
+                .collect(),
             p0: corner(0),
             p1: corner(1),
             p2: corner(2),
@@ -422,10 +435,9 @@ impl MeshLight {
             let (t, ux) = self.area_distribution.sample(u[i].x);
             su[i] = ux;
             uy[i] = u[i].y;
-            for (k, v) in [self.p0[t], self.p1[t], self.p2[t], self.n[t]].into_iter().enumerate() {
-                c[3 * k][i] = v.x;
-                c[3 * k + 1][i] = v.y;
-                c[3 * k + 2][i] = v.z;
+            let tri = &self.corners[t];
+            for (a, c) in c.iter_mut().enumerate() {
+                c[i] = tri[a];
             }
             px[0][i] = p[i].x;
             px[1][i] = p[i].y;
