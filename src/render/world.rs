@@ -305,6 +305,8 @@ pub struct SurfaceInteraction {
     pub ng: Vec3,
     /// Shading frame.
     pub frame: Frame,
+    /// Surface coordinates; zero from [`World::shading_interaction`] on a
+    /// shape where nothing reads them.
     pub uv: Vec2,
     pub shape: u32,
     /// The accel hit this interaction shades (its primitive and local
@@ -334,6 +336,8 @@ pub struct EmitterSample {
 #[derive(Clone, Debug)]
 struct MeshLight {
     p0: Vec<Vec3>,
+    /// Per triangle `p0, p1, p2, n` as 12 floats, for [`MeshLight::sample8`]'s gathers.
+    corners: Vec<[f32; 12]>,
     p1: Vec<Vec3>,
     p2: Vec<Vec3>,
     n: Vec<Vec3>,
@@ -366,7 +370,7 @@ impl MeshLight {
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
         let corner = |k: usize| indices.iter().map(|t| positions[t[k] as usize]).collect::<Vec<Vec3>>();
         // The emitting side, as `sample_shape_point`.
-        let n = (0..indices.len())
+        let n: Vec<Vec3> = (0..indices.len())
             .map(|t| {
                 let ng = face_normals[t] * flip;
                 let ns = if normals.is_empty() { ng } else { face_frames[t].n * flip };
@@ -374,6 +378,17 @@ impl MeshLight {
             })
             .collect();
         Some(MeshLight {
+            corners: (0..indices.len())
+                .map(|t| {
+                    let v = [positions[indices[t][0] as usize], positions[indices[t][1] as usize]];
+                    let w = [positions[indices[t][2] as usize], n[t]];
+                    let mut f = [0.0; 12];
+                    for (k, p) in v.iter().chain(&w).enumerate() {
+                        f[3 * k..3 * k + 3].copy_from_slice(&p.to_array());
+                    }
+                    f
+                })
+                .collect(),
             p0: corner(0),
             p1: corner(1),
             p2: corner(2),
@@ -406,8 +421,10 @@ impl MeshLight {
         Some(EmitterSample { wi, dist, pdf, weight: self.radiance / pdf, delta: false })
     }
 
-    /// [`MeshLight::sample`] for 8 points at once, as 8-lane loops the
-    /// compiler vectorises (same operations per lane, so the same bits).
+    /// [`MeshLight::sample`] for 8 points at once, then
+    /// [`finish_emitter_sample`] with a choice probability of 1 (the light
+    /// is the only emitter), as 8-lane loops the compiler vectorises (same
+    /// operations per lane, so the same bits; `x * 1` and `x / 1` are `x`).
     fn sample8(&self, p: &[Vec3; 8], u: &[Vec2; 8], out: &mut [Option<EmitterSample>]) {
         // Triangle choice and corners (scalar gathers)
         let mut su = [0.0f32; 8];
@@ -418,10 +435,9 @@ impl MeshLight {
             let (t, ux) = self.area_distribution.sample(u[i].x);
             su[i] = ux;
             uy[i] = u[i].y;
-            for (k, v) in [self.p0[t], self.p1[t], self.p2[t], self.n[t]].into_iter().enumerate() {
-                c[3 * k][i] = v.x;
-                c[3 * k + 1][i] = v.y;
-                c[3 * k + 2][i] = v.z;
+            let tri = &self.corners[t];
+            for (a, c) in c.iter_mut().enumerate() {
+                c[i] = tri[a];
             }
             px[0][i] = p[i].x;
             px[1][i] = p[i].y;
@@ -447,16 +463,60 @@ impl MeshLight {
             dist[i] = d;
             pdf[i] = d2 * self.pdf_area / cos;
         }
+        // The weight and `finish_emitter_sample`'s test, lane-wise
+        let mut weight = [[0.0f32; 8]; 3];
+        let radiance = self.radiance.to_array();
+        for i in 0..8 {
+            for c in 0..3 {
+                weight[c][i] = radiance[c] / pdf[i];
+            }
+            let finite = weight[0][i].is_finite() & weight[1][i].is_finite() & weight[2][i].is_finite();
+            ok[i] &= !(pdf[i].is_nan() | (pdf[i] <= 0.0)) & finite;
+        }
         for i in 0..out.len().min(8) {
             out[i] = ok[i].then(|| EmitterSample {
                 wi: Vec3::new(wi[0][i], wi[1][i], wi[2][i]),
                 dist: dist[i],
                 pdf: pdf[i],
-                weight: self.radiance / pdf[i],
+                weight: Vec3::new(weight[0][i], weight[1][i], weight[2][i]),
                 delta: false,
             });
         }
     }
+}
+
+/// Scenes with up to this many primitives look a hit's shape up in a table
+/// (at most 16 KiB) instead of by a binary search.
+const SMALL_SCENE: usize = 4096;
+
+/// [`World::prim_shape`] for `prim_order` and `num_primitives`.
+fn prim_shapes(prim_order: &[(u32, u32)], num_primitives: usize) -> Vec<u32> {
+    if num_primitives > SMALL_SCENE {
+        return Vec::new();
+    }
+    // Later entries overwrite earlier ones at a shared start, as the
+    // binary search picks the last shape starting at or before `prim`.
+    let mut table = vec![0; num_primitives];
+    for (k, &(p, shape)) in prim_order.iter().enumerate() {
+        let end = prim_order.get(k + 1).map_or(num_primitives, |&(q, _)| q as usize).min(num_primitives);
+        table[(p as usize).min(end)..end].fill(shape);
+    }
+    table
+}
+
+/// [`World::reads_uv`] for `shapes`.
+fn shapes_reading_uv(shapes: &[WorldShape], bsdfs: &[Bsdf], emitters: &[Emitter]) -> Vec<bool> {
+    shapes
+        .iter()
+        .map(|shape| {
+            let bsdf = bsdfs.get(shape.bsdf as usize).is_none_or(Bsdf::reads_uv);
+            let emitter = shape.emitter.is_some_and(|e| match &emitters[e as usize] {
+                Emitter::Area { radiance, .. } => !radiance.is_constant(),
+                _ => true,
+            });
+            bsdf || emitter
+        })
+        .collect()
 }
 
 /// A scene prepared for rendering.
@@ -476,6 +536,12 @@ pub struct World {
     /// `(first_prim, shape)` sorted by `first_prim`: native subdivision
     /// faces are numbered after all other primitives.
     prim_order: Vec<(u32, u32)>,
+    /// With at most [`SMALL_SCENE`] primitives, each primitive's shape, so
+    /// [`World::shape_of`] is one load (empty otherwise).
+    prim_shape: Vec<u32>,
+    /// Per shape: whether anything reads the uv of its hits (a textured
+    /// BSDF or emitter); see [`World::shading_interaction`].
+    reads_uv: Vec<bool>,
     /// Radius of a sphere around the scene (for directional lights' offsets).
     pub scene_radius: f32,
 }
@@ -580,6 +646,7 @@ impl World {
             shapes.iter().enumerate().map(|(i, s)| (s.first_prim, i as u32)).collect();
         prim_order.sort_by_key(|&(p, i)| (p, i));
         let scene_radius = if bounds.is_empty() { 1.0 } else { 0.5 * bounds.diagonal().length() + 1.0 };
+        let reads_uv = shapes_reading_uv(&shapes, &scene.bsdfs, &scene.emitters);
         let env_samplers = scene
             .emitters
             .iter()
@@ -611,16 +678,22 @@ impl World {
             mesh_lights,
             infinite,
             num_primitives: accel.num_primitives(),
+            prim_shape: prim_shapes(&prim_order, accel.num_primitives()),
             prim_order,
+            reads_uv,
             accel,
             scene_radius,
         })
     }
 
     /// The shape owning primitive `prim`.
+    #[inline]
     fn shape_of(&self, prim: u32) -> usize {
         // Among shapes starting at or before `prim`, the last one; shapes
         // with no primitives share a start with the next, which wins.
+        if let Some(&shape) = self.prim_shape.get(prim as usize) {
+            return shape as usize;
+        }
         let k = self.prim_order.partition_point(|&(p, _)| p <= prim) - 1;
         self.prim_order[k].1 as usize
     }
@@ -631,7 +704,51 @@ impl World {
 
     /// The shading frame of a kept hit.
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        self.interaction_with(ray, hit, true)
+    }
+
+    /// [`World::interaction`] for shading: the same, except that `uv` is
+    /// left zero on shapes where nothing reads it (constant BSDF and
+    /// emitter textures), which saves a sphere's `atan2` and `acos` and a
+    /// mesh's uv fetches. The image does not change.
+    #[inline]
+    pub fn shading_interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        // Inline fast path: a flat mesh (frame per triangle) whose uv
+        // nothing reads, with `interaction_with`'s arithmetic. The general
+        // function's frame (f64 patch and sphere paths) and call cost ~40
+        // instructions per hit.
         let si = self.shape_of(hit.prim);
+        let shape = &self.shapes[si];
+        if let WorldGeometry::Mesh { positions, indices, face_normals, face_frames, .. } = &shape.geometry
+            && !face_frames.is_empty()
+            && !self.reads_uv[si]
+        {
+            let local = (hit.prim - shape.first_prim) as usize;
+            let flip = if shape.flip_normals { -1.0 } else { 1.0 };
+            let [i0, i1, i2] = indices[local];
+            let (p0, p1, p2) = (positions[i0 as usize], positions[i1 as usize], positions[i2 as usize]);
+            let (b1, b2) = (hit.uv.x, hit.uv.y);
+            let b0 = 1.0 - b1 - b2;
+            let p = p0 * b0 + p1 * b1 + p2 * b2;
+            let ng = face_normals[local] * flip;
+            let f = &face_frames[local];
+            let frame = Frame { s: f.s, t: f.t * flip, n: f.n * flip };
+            return SurfaceInteraction {
+                p,
+                t: hit.t,
+                ng,
+                frame,
+                uv: Vec2::ZERO,
+                shape: si as u32,
+                hit: *hit,
+            };
+        }
+        self.interaction_with(ray, hit, false)
+    }
+
+    fn interaction_with(&self, ray: &Ray, hit: &Hit, all_uv: bool) -> SurfaceInteraction {
+        let si = self.shape_of(hit.prim);
+        let want_uv = all_uv || self.reads_uv[si];
         let shape = &self.shapes[si];
         let local = hit.prim - shape.first_prim;
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
@@ -656,7 +773,9 @@ impl World {
                 let b0 = 1.0 - b1 - b2;
                 let p = p0 * b0 + p1 * b1 + p2 * b2;
                 let ng = face_normals[local] * flip;
-                let uv = if uvs.is_empty() {
+                let uv = if !want_uv {
+                    Vec2::ZERO
+                } else if uvs.is_empty() {
                     Vec2::new(b1, b2)
                 } else {
                     uvs[i0] * b0 + uvs[i1] * b1 + uvs[i2] * b2
@@ -713,12 +832,16 @@ impl World {
                 let n = dir * flip;
                 // Mitsuba's sphere uv: (phi / 2pi, theta / pi) in object space.
                 let lo = object_from_world.transform_vector3(dir).normalize_or_zero();
-                let phi = lo.y.atan2(lo.x);
-                let phi = if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi };
-                let uv = Vec2::new(
-                    phi / (2.0 * std::f32::consts::PI),
-                    lo.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
-                );
+                let uv = if want_uv {
+                    let phi = lo.y.atan2(lo.x);
+                    let phi = if phi < 0.0 { phi + 2.0 * std::f32::consts::PI } else { phi };
+                    Vec2::new(
+                        phi / (2.0 * std::f32::consts::PI),
+                        lo.z.clamp(-1.0, 1.0).acos() / std::f32::consts::PI,
+                    )
+                } else {
+                    Vec2::ZERO
+                };
                 let dpdu = world_from_object.transform_vector3(Vec3::new(-lo.y, lo.x, 0.0));
                 SurfaceInteraction {
                     p,
@@ -835,16 +958,13 @@ impl World {
             }
             return;
         };
-        let pick = self.pick_prob();
+        debug_assert_eq!(self.pick_prob(), 1.0);
         let (mut pc, mut uc) = ([Vec3::ZERO; 8], [Vec2::ZERO; 8]);
         for (k, o) in out.chunks_mut(8).enumerate() {
             let n = o.len();
             pc[..n].copy_from_slice(&p[8 * k..8 * k + n]);
             uc[..n].copy_from_slice(&u2[8 * k..8 * k + n]);
             light.sample8(&pc, &uc, o);
-            for s in o.iter_mut() {
-                *s = s.and_then(|s| finish_emitter_sample(s, pick));
-            }
         }
     }
 
@@ -1032,6 +1152,8 @@ mod tests {
             accel,
             scene_radius: 10.0,
             prim_order: vec![(0, 0)],
+            prim_shape: Vec::new(),
+            reads_uv: vec![true],
         }
     }
 
@@ -1102,6 +1224,19 @@ mod tests {
             "irradiance {e} ± {e_sd} vs {e_exact}"
         );
         assert!(checked > n / 50, "{checked}");
+    }
+
+    /// The per-primitive shape table gives what the binary search over
+    /// the shapes' starts gives, including around empty shapes.
+    #[test]
+    fn shape_table_matches_the_binary_search() {
+        let order = [(0, 0), (3, 1), (3, 2), (5, 3), (9, 4), (9, 5)];
+        let table = prim_shapes(&order, 12);
+        for prim in 0..12u32 {
+            let k = order.partition_point(|&(p, _)| p <= prim) - 1;
+            assert_eq!(table[prim as usize], order[k].1, "prim {prim}");
+        }
+        assert!(prim_shapes(&order, SMALL_SCENE + 1).is_empty());
     }
 
     #[test]
