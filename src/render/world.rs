@@ -485,15 +485,11 @@ impl MeshLight {
     }
 }
 
-/// Scenes with up to this many primitives look a hit's shape up in a table
-/// (at most 16 KiB) instead of by a binary search.
-const SMALL_SCENE: usize = 4096;
-
-/// [`World::prim_shape`] for `prim_order` and `num_primitives`.
+/// [`World::prim_shape`] from `prim_order`, the `(first_prim, shape)`
+/// pairs sorted by `first_prim` (native subdivision faces are numbered
+/// after all other primitives): each primitive's shape is the last one
+/// starting at or before it, so shapes with no primitives lose to the next.
 fn prim_shapes(prim_order: &[(u32, u32)], num_primitives: usize) -> Vec<u32> {
-    if num_primitives > SMALL_SCENE {
-        return Vec::new();
-    }
     // Later entries overwrite earlier ones at a shared start, as the
     // binary search picks the last shape starting at or before `prim`.
     let mut table = vec![0; num_primitives];
@@ -530,14 +526,11 @@ pub struct World {
     mesh_lights: Vec<Option<MeshLight>>,
     /// Indices of emitters reached by escaping rays (constant, envmap).
     pub infinite: Vec<u32>,
-    /// Primitive index → shape index (prefix of `first_prim`).
     pub accel: Accel,
     pub num_primitives: usize,
-    /// `(first_prim, shape)` sorted by `first_prim`: native subdivision
-    /// faces are numbered after all other primitives.
-    prim_order: Vec<(u32, u32)>,
-    /// With at most [`SMALL_SCENE`] primitives, each primitive's shape, so
-    /// [`World::shape_of`] is one load (empty otherwise).
+    /// Each primitive's shape (4 B per primitive, within the budget's
+    /// [`crate::scene::budget::RENDER_BYTES_PER_PRIMITIVE`]), so
+    /// [`World::shape_of`] is one load.
     prim_shape: Vec<u32>,
     /// Per shape: whether anything reads the uv of its hits (a textured
     /// BSDF or emitter); see [`World::shading_interaction`].
@@ -679,7 +672,6 @@ impl World {
             infinite,
             num_primitives: accel.num_primitives(),
             prim_shape: prim_shapes(&prim_order, accel.num_primitives()),
-            prim_order,
             reads_uv,
             accel,
             scene_radius,
@@ -689,13 +681,7 @@ impl World {
     /// The shape owning primitive `prim`.
     #[inline]
     fn shape_of(&self, prim: u32) -> usize {
-        // Among shapes starting at or before `prim`, the last one; shapes
-        // with no primitives share a start with the next, which wins.
-        if let Some(&shape) = self.prim_shape.get(prim as usize) {
-            return shape as usize;
-        }
-        let k = self.prim_order.partition_point(|&(p, _)| p <= prim) - 1;
-        self.prim_order[k].1 as usize
+        self.prim_shape[prim as usize] as usize
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<SurfaceInteraction> {
@@ -704,7 +690,7 @@ impl World {
 
     /// The shading frame of a kept hit.
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
-        self.interaction_with(ray, hit, true)
+        self.interaction_outlined(ray, hit, self.shape_of(hit.prim), true)
     }
 
     /// [`World::interaction`] for shading: the same, except that `uv` is
@@ -713,42 +699,25 @@ impl World {
     /// mesh's uv fetches. The image does not change.
     #[inline]
     pub fn shading_interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
-        // Inline fast path: a flat mesh (frame per triangle) whose uv
-        // nothing reads, with `interaction_with`'s arithmetic. The general
-        // function's frame (f64 patch and sphere paths) and call cost ~40
-        // instructions per hit.
         let si = self.shape_of(hit.prim);
-        let shape = &self.shapes[si];
-        if let WorldGeometry::Mesh { positions, indices, face_normals, face_frames, .. } = &shape.geometry
-            && !face_frames.is_empty()
-            && !self.reads_uv[si]
-        {
-            let local = (hit.prim - shape.first_prim) as usize;
-            let flip = if shape.flip_normals { -1.0 } else { 1.0 };
-            let [i0, i1, i2] = indices[local];
-            let (p0, p1, p2) = (positions[i0 as usize], positions[i1 as usize], positions[i2 as usize]);
-            let (b1, b2) = (hit.uv.x, hit.uv.y);
-            let b0 = 1.0 - b1 - b2;
-            let p = p0 * b0 + p1 * b1 + p2 * b2;
-            let ng = face_normals[local] * flip;
-            let f = &face_frames[local];
-            let frame = Frame { s: f.s, t: f.t * flip, n: f.n * flip };
-            return SurfaceInteraction {
-                p,
-                t: hit.t,
-                ng,
-                frame,
-                uv: Vec2::ZERO,
-                shape: si as u32,
-                hit: *hit,
-            };
+        let want_uv = self.reads_uv[si];
+        if matches!(self.shapes[si].geometry, WorldGeometry::Mesh { .. }) {
+            // Mesh hits (most hits) inline: the call and the general
+            // function's other arms cost ~40 instructions per hit.
+            return self.interaction_of(ray, hit, si, want_uv);
         }
-        self.interaction_with(ray, hit, false)
+        self.interaction_outlined(ray, hit, si, want_uv)
     }
 
-    fn interaction_with(&self, ray: &Ray, hit: &Hit, all_uv: bool) -> SurfaceInteraction {
-        let si = self.shape_of(hit.prim);
-        let want_uv = all_uv || self.reads_uv[si];
+    #[inline(never)]
+    fn interaction_outlined(&self, ray: &Ray, hit: &Hit, si: usize, want_uv: bool) -> SurfaceInteraction {
+        self.interaction_of(ray, hit, si, want_uv)
+    }
+
+    /// The interaction at a hit on shape `si`, with its uv when `want_uv`
+    /// (zero otherwise).
+    #[inline(always)]
+    fn interaction_of(&self, ray: &Ray, hit: &Hit, si: usize, want_uv: bool) -> SurfaceInteraction {
         let shape = &self.shapes[si];
         let local = hit.prim - shape.first_prim;
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
@@ -1151,8 +1120,7 @@ mod tests {
             num_primitives: prims.len(),
             accel,
             scene_radius: 10.0,
-            prim_order: vec![(0, 0)],
-            prim_shape: Vec::new(),
+            prim_shape: prim_shapes(&[(0, 0)], prims.len()),
             reads_uv: vec![true],
         }
     }
@@ -1236,7 +1204,6 @@ mod tests {
             let k = order.partition_point(|&(p, _)| p <= prim) - 1;
             assert_eq!(table[prim as usize], order[k].1, "prim {prim}");
         }
-        assert!(prim_shapes(&order, SMALL_SCENE + 1).is_empty());
     }
 
     #[test]
