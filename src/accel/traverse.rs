@@ -134,6 +134,27 @@ pub struct WideBvh {
     avx512: bool,
 }
 
+/// Pushes the traversal key `k` onto `stack[base..*sp]`, which is kept in
+/// descending order (the nearest entry on top), by insertion.
+///
+/// # Safety
+/// `*sp < stack.len()` and `stack[base..*sp]` are initialised.
+#[inline(always)]
+unsafe fn insert_sorted(stack: &mut [MaybeUninit<u64>], base: usize, sp: &mut usize, k: u64) {
+    let mut j = *sp;
+    // SAFETY: `base <= j - 1 < j <= *sp < stack.len()`; the entries read
+    // lie in the initialised `base..*sp`.
+    unsafe {
+        while j > base && stack.get_unchecked(j - 1).assume_init() < k {
+            let up = stack.get_unchecked(j - 1).assume_init();
+            stack.get_unchecked_mut(j).write(up);
+            j -= 1;
+        }
+        stack.get_unchecked_mut(j).write(k);
+    }
+    *sp += 1;
+}
+
 /// Per-ray data for the kernel.
 struct RayPre {
     ray: Ray,
@@ -687,16 +708,7 @@ impl WideBvh {
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
-                            let k = key(i);
-                            // Insertion sort, descending.
-                            let mut j = sp;
-                            while j > base && stack.get_unchecked(j - 1).assume_init() < k {
-                                let up = stack.get_unchecked(j - 1).assume_init();
-                                stack.get_unchecked_mut(j).write(up);
-                                j -= 1;
-                            }
-                            stack.get_unchecked_mut(j).write(k);
-                            sp += 1;
+                            insert_sorted(stack, base, &mut sp, key(i));
                         }
                         sp -= 1;
                         cur = stack.get_unchecked(sp).assume_init() as u32;
@@ -1426,15 +1438,7 @@ impl WideBvh {
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
-                            let k = entry(i);
-                            let mut j = sp;
-                            while j > base && stack.get_unchecked(j - 1).assume_init() < k {
-                                let up = stack.get_unchecked(j - 1).assume_init();
-                                stack.get_unchecked_mut(j).write(up);
-                                j -= 1;
-                            }
-                            stack.get_unchecked_mut(j).write(k);
-                            sp += 1;
+                            insert_sorted(stack, base, &mut sp, entry(i));
                         }
                         sp -= 1;
                         cur = stack.get_unchecked(sp).assume_init() as u32;
