@@ -335,12 +335,9 @@ pub struct EmitterSample {
 /// of [`World::sample_shape_point`], so the samples are the same bits.
 #[derive(Clone, Debug)]
 struct MeshLight {
-    p0: Vec<Vec3>,
-    /// Per triangle `p0, p1, p2, n` as 12 floats, for [`MeshLight::sample8`]'s gathers.
+    /// Per triangle its corners `p0, p1, p2` and emitting-side normal `n`
+    /// as 12 floats, so [`MeshLight::sample8`] gathers one row per lane.
     corners: Vec<[f32; 12]>,
-    p1: Vec<Vec3>,
-    p2: Vec<Vec3>,
-    n: Vec<Vec3>,
     area_distribution: Distribution1d,
     /// 1 / area.
     pdf_area: f32,
@@ -368,31 +365,21 @@ impl MeshLight {
             return None;
         }
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
-        let corner = |k: usize| indices.iter().map(|t| positions[t[k] as usize]).collect::<Vec<Vec3>>();
-        // The emitting side, as `sample_shape_point`.
-        let n: Vec<Vec3> = (0..indices.len())
-            .map(|t| {
-                let ng = face_normals[t] * flip;
-                let ns = if normals.is_empty() { ng } else { face_frames[t].n * flip };
-                if ns.dot(ng) < 0.0 { -ng } else { ng }
-            })
-            .collect();
         Some(MeshLight {
             corners: (0..indices.len())
                 .map(|t| {
-                    let v = [positions[indices[t][0] as usize], positions[indices[t][1] as usize]];
-                    let w = [positions[indices[t][2] as usize], n[t]];
+                    // The emitting side, as `sample_shape_point`.
+                    let ng = face_normals[t] * flip;
+                    let ns = if normals.is_empty() { ng } else { face_frames[t].n * flip };
+                    let n = if ns.dot(ng) < 0.0 { -ng } else { ng };
+                    let [p0, p1, p2] = indices[t].map(|i| positions[i as usize]);
                     let mut f = [0.0; 12];
-                    for (k, p) in v.iter().chain(&w).enumerate() {
+                    for (k, p) in [p0, p1, p2, n].iter().enumerate() {
                         f[3 * k..3 * k + 3].copy_from_slice(&p.to_array());
                     }
                     f
                 })
                 .collect(),
-            p0: corner(0),
-            p1: corner(1),
-            p2: corner(2),
-            n,
             area_distribution: area_distribution.clone(),
             pdf_area: 1.0 / shape.area,
             radiance: *radiance,
@@ -408,12 +395,13 @@ impl MeshLight {
         let su = ux.sqrt();
         let (b1, b2) = (1.0 - su, u.y * su);
         let b0 = 1.0 - b1 - b2;
-        let q = self.p0[t] * b0 + self.p1[t] * b1 + self.p2[t] * b2;
+        let c = |k: usize| Vec3::from_slice(&self.corners[t][3 * k..3 * k + 3]);
+        let q = c(0) * b0 + c(1) * b1 + c(2) * b2;
         let v = q - p;
         let d2 = v.length_squared();
         let dist = d2.sqrt();
         let wi = v / dist;
-        let cos = -self.n[t].dot(wi);
+        let cos = -c(3).dot(wi);
         if cos <= 0.0 || d2 == 0.0 {
             return None;
         }
