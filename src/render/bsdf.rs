@@ -812,20 +812,16 @@ impl Bsdf {
     /// Every lobe is a Dirac delta: light sampling is pointless.
     #[inline]
     pub fn is_delta(&self) -> bool {
-        // Not recursive here, so it inlines at the shading loop (a call
-        // there cost ~21 instructions per vertex).
+        // The recursion is behind an outlined call, so this inlines at the
+        // shading loop (a call there cost ~21 instructions per vertex).
+        #[inline(never)]
+        fn both_delta(front: &Bsdf, back: &Bsdf) -> bool {
+            front.is_delta() && back.is_delta()
+        }
         match self {
             Bsdf::Conductor { .. } | Bsdf::Dielectric { .. } | Bsdf::ThinDielectric { .. } => true,
-            Bsdf::TwoSided { .. } => self.is_delta_two_sided(),
+            Bsdf::TwoSided { front, back } => both_delta(front, back),
             _ => false,
-        }
-    }
-
-    #[inline(never)]
-    fn is_delta_two_sided(&self) -> bool {
-        match self {
-            Bsdf::TwoSided { front, back } => front.is_delta() && back.is_delta(),
-            _ => self.is_delta(),
         }
     }
 
