@@ -697,18 +697,17 @@ impl WideBvh {
                     let keys: [u64; 8] = std::array::from_fn(|i| {
                         ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
                     });
-                    let key = |i: usize| keys[i];
                     let base = sp;
                     debug_assert!(sp + (mask.count_ones() as usize) < stack.len());
                     // SAFETY: `stack_need` bounds the depth (7 per level, and
                     // the one entered); entries `base..sp` were written here.
                     unsafe {
-                        stack.get_unchecked_mut(sp).write(key(first));
+                        stack.get_unchecked_mut(sp).write(keys[first]);
                         sp += 1;
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
-                            insert_sorted(stack, base, &mut sp, key(i));
+                            insert_sorted(stack, base, &mut sp, keys[i]);
                         }
                         sp -= 1;
                         cur = stack.get_unchecked(sp).assume_init() as u32;
@@ -1426,7 +1425,6 @@ impl WideBvh {
                     let c = if c & LEAF == 0 { c } else { LEAF | (cur << 3) | i as u32 };
                     ((tn[i].max(0.0).to_bits() as u64) << 32) | c as u64
                 });
-                let entry = |i: usize| keys[i];
                 if mask != 0 {
                     // Sorted far-to-near into place on the stack, as in
                     // `closest_generic`; the nearest is popped and entered.
@@ -1438,7 +1436,7 @@ impl WideBvh {
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
-                            insert_sorted(stack, base, &mut sp, entry(i));
+                            insert_sorted(stack, base, &mut sp, keys[i]);
                         }
                         sp -= 1;
                         cur = stack.get_unchecked(sp).assume_init() as u32;
