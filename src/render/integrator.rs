@@ -175,6 +175,7 @@ struct Batch {
 /// integrator: emitter sampling with MIS, BSDF sampling, Russian roulette
 /// past `rr_depth`), so the result does not depend on the batch. The
 /// first hit's albedo is evaluated only with `albedo_aov`.
+#[inline(always)]
 fn trace_batch(
     world: &World,
     s: &IntegratorSettings,
@@ -478,6 +479,7 @@ pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film,
     // Per thread, for the whole render: `for_each_init` would build them
     // per rayon job (about twice per pass and thread), regrowing every
     // batch buffer (~0.4 MB) by reallocation and copies each time.
+    let avx2 = has_avx2();
     let scratch: Vec<Mutex<TileScratch>> =
         (0..rayon::current_num_threads().max(1)).map(|_| Mutex::default()).collect();
     let mut spp_done = 0;
@@ -490,7 +492,7 @@ pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film,
             // This thread's buffers (never contended: one per thread).
             let k = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             let mut scratch = scratch[k].lock().unwrap_or_else(|e| e.into_inner());
-            render_tile(world, job, &generator, acc, &mut scratch, s0, s1);
+            render_tile_dispatch(avx2, world, job, &generator, acc, &mut scratch, s0, s1);
             (control.progress)(((acc.px1 - acc.px0) * (acc.py1 - acc.py0) * (s1 - s0)) as u64);
         });
         spp_done = s1;
@@ -649,7 +651,58 @@ struct TileScratch {
     block_index: Vec<u32>,
 }
 
+/// Whether [`render_tile_avx2`] may run here (detected once per render).
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`render_tile`], compiled for AVX2 when `avx2` (from [`has_avx2`]).
+#[allow(clippy::too_many_arguments)]
+fn render_tile_dispatch(
+    avx2: bool,
+    world: &World,
+    job: &RenderJob,
+    generator: &RayGenerator,
+    acc: &mut TileAcc,
+    scratch: &mut TileScratch,
+    s0: u32,
+    s1: u32,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` comes from `has_avx2`, which detected the feature.
+        return unsafe { render_tile_avx2(world, job, generator, acc, scratch, s0, s1) };
+    }
+    let _ = avx2;
+    render_tile(world, job, generator, acc, scratch, s0, s1);
+}
+
+/// [`render_tile`] with the inlined shading code compiled for AVX2: glam's
+/// SSE operations get VEX three-operand forms. No FMA (Rust never fuses
+/// `a * b + c`, so every result is the same bits as the portable copy).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn render_tile_avx2(
+    world: &World,
+    job: &RenderJob,
+    generator: &RayGenerator,
+    acc: &mut TileAcc,
+    scratch: &mut TileScratch,
+    s0: u32,
+    s1: u32,
+) {
+    render_tile(world, job, generator, acc, scratch, s0, s1);
+}
+
 /// Adds samples `s0..s1` of every pixel of the tile.
+#[inline(always)]
 fn render_tile(
     world: &World,
     job: &RenderJob,

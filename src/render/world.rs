@@ -905,6 +905,7 @@ impl World {
     /// [`World::sample_emitter`] at many points: `out[i]` for `p[i]`,
     /// `u1[i]`, `u2[i]`, the same values. A scene whose only emitter is a
     /// [`MeshLight`] is sampled 8 points at a time.
+    #[inline]
     pub fn sample_emitters(&self, p: &[Vec3], u1: &[f32], u2: &[Vec2], out: &mut Vec<Option<EmitterSample>>) {
         debug_assert!(p.len() == u1.len() && p.len() == u2.len());
         out.clear();
