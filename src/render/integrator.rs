@@ -126,16 +126,20 @@ struct SampleResult {
     first: FirstHit,
 }
 
-/// A vertex being shaded: its path, its BSDF and the direction toward
-/// the previous vertex in the shading frame.
-#[derive(Clone, Copy, Debug)]
+/// A vertex being shaded: its path, its BSDF, the direction toward the
+/// previous vertex in the shading frame, and its random numbers.
+#[derive(Clone, Copy, Debug, Default)]
 struct Shade {
     path: u32,
     bsdf: u32,
     wo: Vec3,
+    u: [f32; 6],
 }
 
-/// Reusable buffers of [`trace_batch`].
+/// Reusable buffers of [`trace_batch`]. Each is grown once to the batch
+/// size and then written by index with a count per step (no `Vec::push`:
+/// its length and capacity go through memory on every call; measured 11
+/// pushes per vertex, ~3.8% of the instructions, before).
 #[derive(Default)]
 struct Batch {
     paths: Vec<Path>,
@@ -145,7 +149,6 @@ struct Batch {
     active: Vec<u32>,
     /// The vertices shaded this step and their random numbers.
     shade: Vec<Shade>,
-    shade_u: Vec<[f32; 6]>,
     /// The vertices (indices into `shade`) that sample an emitter, their
     /// points, random numbers and samples.
     emit: Vec<u32>,
@@ -163,6 +166,15 @@ struct Batch {
     /// Continuation rays of `next`, and their hits.
     next_rays: Vec<Ray>,
     next_hits: Vec<Option<Hit>>,
+}
+
+/// The first `n` elements of `v`, grown with `fill` if shorter (never
+/// shrunk, so a thread's buffers are allocated and filled once).
+fn slots<T: Clone>(v: &mut Vec<T>, n: usize, fill: T) -> &mut [T] {
+    if v.len() < n {
+        v.resize(n, fill);
+    }
+    &mut v[..n]
 }
 
 /// Traces the camera rays `batch.rays` (one per path, samplers in
@@ -194,18 +206,52 @@ fn trace_batch(
     if max_depth == 0 {
         return;
     }
+    let Batch {
+        paths,
+        rays: camera_rays,
+        hits,
+        active,
+        shade,
+        emit,
+        emit_p,
+        emit_u1,
+        emit_u2,
+        emit_es,
+        next,
+        shadow_paths,
+        shadow_rays,
+        shadow_values,
+        shadow_blocked,
+        next_rays,
+        next_hits,
+    } = batch;
+    // Every per-step list holds at most one entry per path.
+    let ray0 = Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0);
+    let active = slots(active, n, 0);
+    let shade = slots(shade, n, Shade::default());
+    let emit = slots(emit, n, 0);
+    let emit_p = slots(emit_p, n, Vec3::ZERO);
+    let emit_u1 = slots(emit_u1, n, 0.0);
+    let emit_u2 = slots(emit_u2, n, Vec2::ZERO);
+    let emit_es = slots(emit_es, n, None);
+    let next = slots(next, n, 0);
+    let shadow_paths = slots(shadow_paths, n, 0);
+    let shadow_rays = slots(shadow_rays, n, ray0);
+    let shadow_values = slots(shadow_values, n, Vec3::ZERO);
+    let shadow_blocked = slots(shadow_blocked, n, false);
+    let next_rays = slots(next_rays, n, ray0);
+    let next_hits = slots(next_hits, n, None);
 
     // Camera rays
     *rays += n as u64;
-    batch.hits.clear();
-    batch.hits.resize(n, None);
-    world.accel.intersect_stream(&batch.rays, true, &mut batch.hits);
-    batch.active.clear();
-    for (j, path) in batch.paths.iter_mut().enumerate() {
+    let hits = slots(hits, n, None);
+    world.accel.intersect_stream(camera_rays, true, hits);
+    let mut num_active = 0;
+    for (j, path) in paths.iter_mut().enumerate() {
         let ray = path.ray;
         let res = &mut out[j];
         path.depth = 1;
-        let Some(h) = &batch.hits[j] else {
+        let Some(h) = &hits[j] else {
             res.alpha = if !world.infinite.is_empty() { 1.0 } else { 0.0 };
             // A directly visible environment.
             if !s.hide_emitters {
@@ -226,19 +272,19 @@ fn trace_batch(
             Vec3::ZERO
         };
         res.first = FirstHit { albedo, normal: si.frame.n, depth: si.t };
-        batch.active.push(j as u32);
+        active[num_active] = j as u32;
+        num_active += 1;
     }
 
-    while !batch.active.is_empty() {
+    while num_active > 0 {
         // Shading, in short loops over the live vertices so that the
         // latency chains (sqrt, division) of neighbouring paths overlap.
         // Vertices to shade, their random numbers (drawn in the order a
         // path traced alone draws them: emitter 1d + 2d, then BSDF 1d +
         // 2d, also for delta BSDFs) and their BSDFs.
-        batch.shade.clear();
-        batch.shade_u.clear();
-        for &j in &batch.active {
-            let path = &mut batch.paths[j as usize];
+        let mut num_shade = 0;
+        for &j in &active[..num_active] {
+            let path = &mut paths[j as usize];
             let si = &path.si;
             if path.depth >= max_depth {
                 continue;
@@ -246,36 +292,34 @@ fn trace_batch(
             let smp = &mut path.smp;
             let u =
                 [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
-            batch.shade.push(Shade {
+            shade[num_shade] = Shade {
                 path: j,
                 bsdf: world.shapes[si.shape as usize].bsdf,
                 wo: si.frame.to_local(-path.ray.d.normalize()),
-            });
-            batch.shade_u.push(u);
+                u,
+            };
+            num_shade += 1;
         }
+        let shade = &shade[..num_shade];
 
-        // Emitter sampling at the vertices with a non-delta BSDF
-        batch.emit.clear();
-        batch.emit_p.clear();
-        batch.emit_u1.clear();
-        batch.emit_u2.clear();
-        for (k, (v, u)) in batch.shade.iter().zip(&batch.shade_u).enumerate() {
-            if !world.bsdfs[v.bsdf as usize].is_delta() {
-                batch.emit.push(k as u32);
-                batch.emit_p.push(batch.paths[v.path as usize].si.p);
-                batch.emit_u1.push(u[0]);
-                batch.emit_u2.push(Vec2::new(u[1], u[2]));
-            }
+        // Emitter sampling at the vertices with a non-delta BSDF (each
+        // entry is written, and kept only if the BSDF is not delta)
+        let mut num_emit = 0;
+        for (k, v) in shade.iter().enumerate() {
+            emit[num_emit] = k as u32;
+            emit_p[num_emit] = paths[v.path as usize].si.p;
+            emit_u1[num_emit] = v.u[0];
+            emit_u2[num_emit] = Vec2::new(v.u[1], v.u[2]);
+            num_emit += !world.bsdfs[v.bsdf as usize].is_delta() as usize;
         }
-        world.sample_emitters(&batch.emit_p, &batch.emit_u1, &batch.emit_u2, &mut batch.emit_es);
+        let emit_es = &mut emit_es[..num_emit];
+        world.sample_emitters(&emit_p[..num_emit], &emit_u1[..num_emit], &emit_u2[..num_emit], emit_es);
 
         // Shadow rays toward the sampled emitter points, MIS-weighted
-        batch.shadow_paths.clear();
-        batch.shadow_rays.clear();
-        batch.shadow_values.clear();
-        for (&k, es) in batch.emit.iter().zip(&batch.emit_es) {
-            let v = &batch.shade[k as usize];
-            let path = &batch.paths[v.path as usize];
+        let mut num_shadow = 0;
+        for (&k, es) in emit[..num_emit].iter().zip(emit_es.iter()) {
+            let v = &shade[k as usize];
+            let path = &paths[v.path as usize];
             let Some(es) = es else { continue };
             let si = &path.si;
             let bsdf = &world.bsdfs[v.bsdf as usize];
@@ -285,19 +329,20 @@ fn trace_batch(
                 if es.delta { (bsdf.eval(v.wo, wi, si.uv), 0.0) } else { bsdf.eval_pdf(v.wo, wi, si.uv) };
             if f != Vec3::ZERO {
                 let w = if es.delta { 1.0 } else { mis_weight(es.pdf, pdf) };
-                batch.shadow_paths.push(v.path);
-                batch.shadow_rays.push(spawn_ray(si, es.wi, es.dist));
-                batch.shadow_values.push(path.throughput * f * es.weight * w);
+                shadow_paths[num_shadow] = v.path;
+                shadow_rays[num_shadow] = spawn_ray(si, es.wi, es.dist);
+                shadow_values[num_shadow] = path.throughput * f * es.weight * w;
+                num_shadow += 1;
             }
         }
 
         // BSDF sampling
-        batch.next.clear();
-        for (v, u) in batch.shade.iter().zip(&batch.shade_u) {
-            let path = &mut batch.paths[v.path as usize];
+        let mut num_next = 0;
+        for v in shade {
+            let path = &mut paths[v.path as usize];
             let si = &path.si;
             let bsdf = &world.bsdfs[v.bsdf as usize];
-            let Some(bs) = bsdf.sample(v.wo, si.uv, u[3], Vec2::new(u[4], u[5])) else { continue };
+            let Some(bs) = bsdf.sample(v.wo, si.uv, v.u[3], Vec2::new(v.u[4], v.u[5])) else { continue };
             path.throughput *= bs.weight;
             path.eta *= bsdf.eta_crossed(v.wo, bs.wi);
             if path.throughput.max_element() <= 0.0 || !path.throughput.is_finite() {
@@ -311,36 +356,32 @@ fn trace_batch(
             path.prev_p = p;
             path.prev_pdf = bs.pdf;
             path.prev_delta = bs.delta;
-            batch.next.push(v.path);
+            next[num_next] = v.path;
+            next_rays[num_next] = ray;
+            num_next += 1;
         }
 
         // Shadow rays
-        let m = batch.shadow_rays.len();
+        let m = num_shadow;
         *rays += m as u64;
-        batch.shadow_blocked.clear();
-        batch.shadow_blocked.resize(m, false);
-        world.accel.occluded_stream(&batch.shadow_rays, false, &mut batch.shadow_blocked);
+        world.accel.occluded_stream(&shadow_rays[..m], false, &mut shadow_blocked[..m]);
         for k in 0..m {
-            if !batch.shadow_blocked[k] {
-                batch.paths[batch.shadow_paths[k] as usize].l += batch.shadow_values[k];
+            if !shadow_blocked[k] {
+                paths[shadow_paths[k] as usize].l += shadow_values[k];
             }
         }
 
         // Continuation rays: emitters they hit (MIS), then Russian roulette
-        let m = batch.next.len();
+        let m = num_next;
         *rays += m as u64;
-        batch.next_rays.clear();
-        batch.next_rays.extend(batch.next.iter().map(|&j| batch.paths[j as usize].ray));
-        batch.next_hits.clear();
-        batch.next_hits.resize(m, None);
-        world.accel.intersect_stream(&batch.next_rays, false, &mut batch.next_hits);
-        batch.active.clear();
-        for (k, &j) in batch.next.iter().enumerate() {
-            let path = &mut batch.paths[j as usize];
+        world.accel.intersect_stream(&next_rays[..m], false, &mut next_hits[..m]);
+        num_active = 0;
+        for (&j, hit) in next[..m].iter().zip(next_hits[..m].iter()) {
+            let path = &mut paths[j as usize];
             let d = path.d;
             // The new vertex replaces the one shaded (its point is in
             // `prev_p`); a path that ends here leaves `active`.
-            let hit = batch.next_hits[k].as_ref();
+            let hit = hit.as_ref();
             if let Some(h) = hit {
                 path.si = world.shading_interaction(&path.ray, h);
             }
@@ -372,10 +413,11 @@ fn trace_batch(
                 }
                 path.throughput /= q;
             }
-            batch.active.push(j);
+            active[num_active] = j;
+            num_active += 1;
         }
     }
-    for (res, path) in out.iter_mut().zip(&batch.paths) {
+    for (res, path) in out.iter_mut().zip(paths.iter()) {
         res.l = path.l;
     }
 }

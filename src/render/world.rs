@@ -906,10 +906,8 @@ impl World {
     /// `u1[i]`, `u2[i]`, the same values. A scene whose only emitter is a
     /// [`MeshLight`] is sampled 8 points at a time.
     #[inline]
-    pub fn sample_emitters(&self, p: &[Vec3], u1: &[f32], u2: &[Vec2], out: &mut Vec<Option<EmitterSample>>) {
-        debug_assert!(p.len() == u1.len() && p.len() == u2.len());
-        out.clear();
-        out.resize(p.len(), None);
+    pub fn sample_emitters(&self, p: &[Vec3], u1: &[f32], u2: &[Vec2], out: &mut [Option<EmitterSample>]) {
+        debug_assert!(p.len() == u1.len() && p.len() == u2.len() && p.len() == out.len());
         let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) else {
             for i in 0..p.len() {
                 out[i] = self.sample_emitter(p[i], u1[i], u2[i]);
