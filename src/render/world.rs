@@ -413,7 +413,6 @@ impl MeshLight {
     /// [`finish_emitter_sample`] with a choice probability of 1 (the light
     /// is the only emitter), as 8-lane loops the compiler vectorises (same
     /// operations per lane, so the same bits; `x * 1` and `x / 1` are `x`).
-    #[inline(always)]
     fn sample8(&self, p: &[Vec3; 8], u: &[Vec2; 8], out: &mut [Option<EmitterSample>]) {
         // Triangle choice and corners (scalar gathers)
         let mut su = [0.0f32; 8];
@@ -686,7 +685,7 @@ impl World {
     /// left zero on shapes where nothing reads it (constant BSDF and
     /// emitter textures), which saves a sphere's `atan2` and `acos` and a
     /// mesh's uv fetches. The image does not change.
-    #[inline(always)]
+    #[inline]
     pub fn shading_interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         let si = self.shape_of(hit.prim);
         let want_uv = self.reads_uv[si];
@@ -906,7 +905,7 @@ impl World {
     /// [`World::sample_emitter`] at many points: `out[i]` for `p[i]`,
     /// `u1[i]`, `u2[i]`, the same values. A scene whose only emitter is a
     /// [`MeshLight`] is sampled 8 points at a time.
-    #[inline(always)]
+    #[inline]
     pub fn sample_emitters(&self, p: &[Vec3], u1: &[f32], u2: &[Vec2], out: &mut [Option<EmitterSample>]) {
         debug_assert!(p.len() == u1.len() && p.len() == u2.len() && p.len() == out.len());
         let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) else {
