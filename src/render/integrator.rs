@@ -531,7 +531,11 @@ pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film,
             break;
         }
         tiles.par_iter_mut().for_each(|acc| {
-            // This thread's buffers (never contended: one per thread).
+            // This thread's buffers (never contended: one per thread). The
+            // index is only unique while no rayon work nests inside
+            // `render_tile`: a thread blocked in a nested join could run
+            // another tile here and find its own buffers locked (deadlock).
+            // `render_tile` and everything it calls must stay sequential.
             let k = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             let mut scratch = scratch[k].lock().unwrap_or_else(|e| e.into_inner());
             render_tile_dispatch(avx2, world, job, &generator, acc, &mut scratch, s0, s1);
