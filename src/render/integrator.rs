@@ -684,7 +684,8 @@ const BLOCK: u32 = 4;
 
 /// Paths traced together at most: samples of a pass are split into
 /// batches of whole samples over the tile, so memory stays bounded at any
-/// spp.
+/// spp. (256 measured no faster on the Cornell box: 0.997x, CPU time,
+/// 12 interleaved rounds; it would also reorder non-box filter splats.)
 const MAX_BATCH: u32 = 1024;
 
 /// Buffers of [`render_tile`], reused from tile to tile on a thread (each
