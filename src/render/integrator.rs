@@ -508,6 +508,12 @@ fn pass_ranges(spp: u32) -> Vec<(u32, u32)> {
 /// (after a whole pass) when `control.cancel` is set; the film's `spp`
 /// says how many samples per pixel it holds.
 pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film, RenderStats) {
+    render_on(world, job, control, has_avx2())
+}
+
+/// [`render`] with the tile code's AVX2 copy (`avx2`, which the CPU must
+/// have) or the portable one; both give the same bits.
+fn render_on(world: &World, job: &RenderJob, control: &RenderControl, avx2: bool) -> (Film, RenderStats) {
     let (width, height) = (job.film.width, job.film.height);
     let generator = job.camera.ray_generator(width, height);
     let tiles_x = width.div_ceil(TILE);
@@ -521,7 +527,6 @@ pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film,
     // Per thread, for the whole render: `for_each_init` would build them
     // per rayon job (about twice per pass and thread), regrowing every
     // batch buffer (~0.4 MB) by reallocation and copies each time.
-    let avx2 = has_avx2();
     let scratch: Vec<Mutex<TileScratch>> =
         (0..rayon::current_num_threads().max(1)).map(|_| Mutex::default()).collect();
     let mut spp_done = 0;
@@ -868,6 +873,48 @@ fn accumulate(acc: &mut TileAcc, filter: Rfilter, px: u32, py: u32, pos: Vec2, r
             acc.rgb[j] += l * wgt;
             acc.alpha[j] += alpha * wgt;
             acc.weight[j] += wgt;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::xml::load_scene;
+
+    /// The AVX2 copy of the tile code and the portable one give the same
+    /// bits (every BSDF of the materials scene, the Cornell box's lights),
+    /// radiance and AOVs alike.
+    #[test]
+    fn avx2_copy_matches_portable_code() {
+        if !has_avx2() {
+            return;
+        }
+        let defines =
+            [("resx", "24"), ("resy", "16"), ("spp", "4")].map(|(k, v)| (k.to_string(), v.to_string()));
+        for name in ["materials.xml", "cornell-box.xml"] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+            let scene = load_scene(&path, &defines).unwrap();
+            let world = World::build(&scene);
+            let job = RenderJob {
+                camera: &scene.camera,
+                film: &scene.film,
+                integrator: &scene.integrator,
+                spp: scene.sampler.sample_count,
+                seed: scene.sampler.seed,
+                aovs: Aovs { albedo: true, normal: true, depth: true, variance: true },
+            };
+            let portable = render_on(&world, &job, &RenderControl::none(), false);
+            let avx2 = render_on(&world, &job, &RenderControl::none(), true);
+            assert_eq!(portable.1, avx2.1, "{name}: stats");
+            let bits = |f: &Film| {
+                let mut v: Vec<u32> = f.rgb.iter().flat_map(|c| c.to_array()).map(f32::to_bits).collect();
+                v.extend(f.alpha.iter().map(|a| a.to_bits()));
+                v.extend(f.layers.iter().flat_map(|l| l.data.iter().map(|x| x.to_bits())));
+                v
+            };
+            assert_eq!(portable.0.width, 24, "{name}: the defines reached the film");
+            assert!(bits(&portable.0) == bits(&avx2.0), "{name}: the AVX2 tile code changed the image");
         }
     }
 }
