@@ -615,7 +615,11 @@ impl WideBvh {
     }
 
     /// [`WideBvh::intersect`] on AVX2: the per-ray setup, the traversal and
-    /// the leaf tests compiled into one function.
+    /// the leaf tests compiled into one function. Measured and dropped: the
+    /// same kernel compiled with `avx2,avx512f,avx512vl` (32 registers, mask
+    /// compares; LLVM still spilled the ray's broadcasts and used no ymm16+):
+    /// 5 interleaved rounds, ratios to Embree, B/C/T within -6..+7%, the
+    /// Cornell box (K) -13% bounce and -16% camera.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
@@ -733,6 +737,9 @@ impl WideBvh {
         }
     }
 
+    /// Children are entered in node order, not nearest first: sorting them
+    /// by entry distance as in `closest_generic` lost on shadow rays (5
+    /// interleaved rounds, ratio to Embree: B 1.00, C 0.99, T 0.88, K 0.87).
     #[inline(always)]
     fn occluded_generic(
         &self,
@@ -886,16 +893,16 @@ struct Packet<'a> {
 impl<'a> Packet<'a> {
     /// `None` when the direction signs differ within the packet. Lanes past
     /// the last ray repeat ray 0 (so the bounds need no masks), with
-    /// `tmin = inf`. The per-lane loops are branch-free, so they compile to
+    /// `tmin = inf`. `avx2`: the CPU has AVX2 ([`WideBvh`]'s cached flag). The per-lane loops are branch-free, so they compile to
     /// SIMD ([`Packet::new_avx512`]: 16 lanes at once).
     #[inline(always)]
-    fn new(rays: &'a [Ray]) -> Option<Packet<'a>> {
+    fn new(rays: &'a [Ray], avx2: bool) -> Option<Packet<'a>> {
         debug_assert!(!rays.is_empty() && rays.len() <= PACKET);
         let n = rays.len();
         let mut o = [[0.0; PACKET]; 3];
         let mut d = [[0.0; PACKET]; 3];
         let mut tmin = [f32::INFINITY; PACKET];
-        rays_to_soa(rays, &mut o, &mut d, &mut tmin);
+        rays_to_soa(rays, avx2, &mut o, &mut d, &mut tmin);
         // As `RayPre::new`, so the per-ray filter computes the same bits. A
         // lane loop per row (no sign count in it, no loop over axes around
         // it), so it compiles to one 16-lane division per axis.
@@ -925,19 +932,19 @@ impl<'a> Packet<'a> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f")]
     fn new_avx512(rays: &'a [Ray]) -> Option<Packet<'a>> {
-        Self::new(rays)
+        Self::new(rays, true)
     }
 
-    /// [`Packet::new`], with AVX-512 code if `avx512`.
+    /// [`Packet::new`], with AVX-512 code if `avx512` (which implies `avx2`).
     #[inline(always)]
-    fn make(rays: &'a [Ray], avx512: bool) -> Option<Packet<'a>> {
+    fn make(rays: &'a [Ray], avx2: bool, avx512: bool) -> Option<Packet<'a>> {
         #[cfg(target_arch = "x86_64")]
         if avx512 {
             // SAFETY: the caller checked the CPU.
             return unsafe { Self::new_avx512(rays) };
         }
         let _ = avx512;
-        Self::new(rays)
+        Self::new(rays, avx2)
     }
 
     /// The rays of the packet entering child box `lane` of `node` within
@@ -972,13 +979,15 @@ impl<'a> Packet<'a> {
 #[inline(never)]
 fn rays_to_soa(
     rays: &[Ray],
+    avx2: bool,
     o: &mut [[f32; PACKET]; 3],
     d: &mut [[f32; PACKET]; 3],
     tmin: &mut [f32; PACKET],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if RAY_IS_8_FLOATS && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2; `Ray` is eight floats (checked).
+    if RAY_IS_8_FLOATS && avx2 {
+        // SAFETY: the CPU has AVX2 (the caller's flag); `Ray` is eight
+        // floats (checked).
         unsafe { rays_to_soa_avx2(rays, o, d, tmin) };
         return;
     }
@@ -1324,7 +1333,7 @@ impl WideBvh {
             out.fill(None);
             return;
         }
-        let Some(p) = Packet::make(rays, self.avx512) else {
+        let Some(p) = Packet::make(rays, self.avx2, self.avx512) else {
             for (r, o) in rays.iter().zip(out.iter_mut()) {
                 *o = self.intersect(r);
             }
@@ -1365,7 +1374,7 @@ impl WideBvh {
             out.fill(false);
             return;
         }
-        let Some(p) = Packet::make(rays, self.avx512) else {
+        let Some(p) = Packet::make(rays, self.avx2, self.avx512) else {
             for (r, o) in rays.iter().zip(out.iter_mut()) {
                 *o = self.occluded(r);
             }
@@ -1741,7 +1750,7 @@ mod tests {
                     Ray::new(o, Vec3::from(d), 0.0, f32::INFINITY)
                 })
                 .collect();
-            let p = Packet::new(&rays).expect("one sign per axis");
+            let p = Packet::new(&rays, has_avx2()).expect("one sign per axis");
             let mut node = EMPTY_NODE;
             for i in 0..7 {
                 for a in 0..3 {
