@@ -335,7 +335,12 @@ impl Accel {
     /// traces packets only if `coherent`, and falls back to single rays for
     /// packets whose direction signs differ; scattered rays
     /// (`coherent = false`) go one by one, which beat 16-ray packets on
-    /// bounce and shadow rays in every same-run measurement. Embree uses
+    /// bounce and shadow rays in every same-run measurement (kernel4, 3
+    /// interleaved rounds, ratio to `rtcOccluded16`/`rtcIntersect16`:
+    /// packets of the rays of one direction octant, shadow 0.58-0.75 ->
+    /// 0.23-0.49 on B/C/T/K, bounce down to 0.08 on B; one packet bounded
+    /// per sign on the mixed axes, B shadow 0.06 Mrays/s, K shadow +39%:
+    /// interval bounds of diverging rays enter nearly every box). Embree uses
     /// `rtcIntersect16`, with its coherent-rays flag if `coherent`. Same
     /// results as [`Accel::intersect`] per ray.
     pub fn intersect_stream(&self, rays: &[Ray], coherent: bool, out: &mut [Option<Hit>]) {
