@@ -404,6 +404,10 @@ impl WideBvh {
             others: u32,
         }
         let mut vals: Vec<Sub> = Vec::new();
+        // With triangles only (the usual case) the leaves' primitives need
+        // not be looked up: those random reads were 12% of the collapse's
+        // samples on the 1M torus.
+        let all_tris = prims.iter().all(|p| matches!(p, Primitive::Triangle(_)));
         // (node, children done).
         let mut todo = vec![(0u32, false)];
         while let Some((n, done)) = todo.pop() {
@@ -412,9 +416,12 @@ impl WideBvh {
             if node.is_leaf() {
                 let ids = &bvh2.primitive_indices
                     [node.first_index as usize..(node.first_index + node.prim_count) as usize];
-                let tris =
+                let tris = if all_tris {
+                    ids.len() as u32
+                } else {
                     ids.iter().filter(|&&id| matches!(prims[id as usize], Primitive::Triangle(_))).count()
-                        as u32;
+                        as u32
+                };
                 let others = ids.len() as u32 - tris;
                 let blocks = tris.div_ceil(4) as f32 + C_OTHER * others as f32;
                 vals.push(Sub { cost: [area * C_BLOCK * blocks; W], tris, others });
@@ -486,7 +493,7 @@ impl WideBvh {
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
         let mut kids = Vec::with_capacity(W);
-        let mut ids = Vec::new();
+        let (mut ids, mut walk) = (Vec::new(), Vec::new());
         while let Some((id, slot, depth)) = work.pop() {
             depth_max = depth_max.max(depth);
             kids.clear();
@@ -510,8 +517,8 @@ impl WideBvh {
                 wide.child[lane] = if leaf[c as usize] {
                     // All primitives of the subtree.
                     ids.clear();
-                    let mut todo = vec![c];
-                    while let Some(m) = todo.pop() {
+                    walk.push(c);
+                    while let Some(m) = walk.pop() {
                         let m = &nodes[m as usize];
                         if m.is_leaf() {
                             ids.extend_from_slice(
@@ -519,7 +526,7 @@ impl WideBvh {
                                     [m.first_index as usize..(m.first_index + m.prim_count) as usize],
                             );
                         } else {
-                            todo.extend([m.first_index, m.first_index + 1]);
+                            walk.extend([m.first_index, m.first_index + 1]);
                         }
                     }
                     self.add_leaf(&ids, prims)
@@ -787,6 +794,8 @@ impl WideBvh {
     /// the children in `mask`, so that the cache misses of the leaves a ray
     /// enters overlap instead of coming one after another when it gets
     /// there (a leaf block is 160 bytes: three or four cache lines).
+    /// Prefetching the entered inner children too (four lines each) lost
+    /// 1-13% on every scene and ray set (4 interleaved rounds, BCTK).
     #[inline(always)]
     fn prefetch_leaves(&self, node: &Node8, mask: u32) {
         #[cfg(target_arch = "x86_64")]
