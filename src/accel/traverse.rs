@@ -392,12 +392,19 @@ impl WideBvh {
         let nodes = &bvh2.nodes;
         let len = nodes.len();
         // Per slot count: 0 = as with one slot fewer, else the left child's
-        // slots. `leaf[n]`: with one slot, `n` is a leaf. These two are all
+        // slots. `leaf[n]`: with one slot, `n` is a leaf (inner nodes: of
+        // this many primitives). These two and `first` below are all
         // that is kept per node: costs and primitive counts live on an
         // evaluation stack of the post-order walk (depth-sized, so the
         // build's peak memory stays within the render budget).
         let mut split = vec![[0u8; W]; len];
-        let mut leaf = vec![false; len];
+        let mut leaf = vec![0u8; len];
+        // The primitives in the walk's order (right subtree first, as the
+        // leaves want them), and where each node's subtree starts in it: a
+        // wide leaf's primitives are one range, not a second walk of its
+        // subtree (those node reads were a fifth of the collapse's samples).
+        let mut order: Vec<u32> = Vec::with_capacity(bvh2.primitive_indices.len());
+        let mut first = vec![0u32; len];
         struct Sub {
             cost: [f32; W],
             tris: u32,
@@ -412,10 +419,14 @@ impl WideBvh {
         let mut todo = vec![(0u32, false)];
         while let Some((n, done)) = todo.pop() {
             let node = &nodes[n as usize];
+            if !done {
+                first[n as usize] = order.len() as u32;
+            }
             let area = node.aabb().half_area();
             if node.is_leaf() {
                 let ids = &bvh2.primitive_indices
                     [node.first_index as usize..(node.first_index + node.prim_count) as usize];
+                order.extend_from_slice(ids);
                 let tris = if all_tris {
                     ids.len() as u32
                 } else {
@@ -425,14 +436,14 @@ impl WideBvh {
                 let others = ids.len() as u32 - tris;
                 let blocks = tris.div_ceil(4) as f32 + C_OTHER * others as f32;
                 vals.push(Sub { cost: [area * C_BLOCK * blocks; W], tris, others });
-                leaf[n as usize] = true;
+                leaf[n as usize] = 1;
                 continue;
             }
             if !done {
-                todo.extend([(n, true), (node.first_index + 1, false), (node.first_index, false)]);
+                todo.extend([(n, true), (node.first_index, false), (node.first_index + 1, false)]);
                 continue;
             }
-            let (r, l) = (vals.pop().expect("right child"), vals.pop().expect("left child"));
+            let (l, r) = (vals.pop().expect("left child"), vals.pop().expect("right child"));
             let (tris, others) = (l.tris + r.tris, l.others + r.others);
             // Distribute i + 1 slots over the two children.
             let mut dist = [f32::INFINITY; W];
@@ -453,7 +464,9 @@ impl WideBvh {
                 f32::INFINITY
             };
             let n = n as usize;
-            leaf[n] = leaf_cost <= inner;
+            // At most MAX_LEAF_TRIS + MAX_LEAF_OTHERS primitives, unless
+            // both costs are infinite (infinite boxes): then `u8::MAX`.
+            leaf[n] = if leaf_cost <= inner { (tris + others).min(u8::MAX as u32) as u8 } else { 0 };
             let mut cost = [f32::INFINITY; W];
             cost[0] = leaf_cost.min(inner);
             split[n][0] = dist_k[W - 1];
@@ -466,6 +479,18 @@ impl WideBvh {
                 }
             }
             vals.push(Sub { cost, tris, others });
+            // Subtree sizes: the end of `n`'s range is where the walk is now.
+            debug_assert!(order.len() - first[n] as usize == (tris + others) as usize);
+        }
+        // The primitive count of subtree `n` (only for leaves of infinite
+        // boxes, whose count `leaf` does not hold).
+        fn subtree_prims(nodes: &[obvhs::bvh2::node::Bvh2Node], n: u32) -> usize {
+            let m = &nodes[n as usize];
+            if m.is_leaf() {
+                m.prim_count as usize
+            } else {
+                subtree_prims(nodes, m.first_index) + subtree_prims(nodes, m.first_index + 1)
+            }
         }
         // The child slots of subtree `n` given `i + 1` slots.
         fn gather(
@@ -493,12 +518,11 @@ impl WideBvh {
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
         let mut kids = Vec::with_capacity(W);
-        let (mut ids, mut walk) = (Vec::new(), Vec::new());
         while let Some((id, slot, depth)) = work.pop() {
             depth_max = depth_max.max(depth);
             kids.clear();
             let node = &nodes[id as usize];
-            if leaf[id as usize] {
+            if leaf[id as usize] != 0 {
                 kids.push(id);
             } else {
                 let k = split[id as usize][0] as usize;
@@ -514,22 +538,15 @@ impl WideBvh {
                     wide.bounds[2 * a][lane] = b.min[a];
                     wide.bounds[2 * a + 1][lane] = b.max[a];
                 }
-                wide.child[lane] = if leaf[c as usize] {
+                wide.child[lane] = if leaf[c as usize] != 0 {
                     // All primitives of the subtree.
-                    ids.clear();
-                    walk.push(c);
-                    while let Some(m) = walk.pop() {
-                        let m = &nodes[m as usize];
-                        if m.is_leaf() {
-                            ids.extend_from_slice(
-                                &bvh2.primitive_indices
-                                    [m.first_index as usize..(m.first_index + m.prim_count) as usize],
-                            );
-                        } else {
-                            walk.extend([m.first_index, m.first_index + 1]);
-                        }
-                    }
-                    self.add_leaf(&ids, prims)
+                    let start = first[c as usize] as usize;
+                    let count = match leaf[c as usize] {
+                        _ if n.is_leaf() => n.prim_count as usize,
+                        u8::MAX => subtree_prims(nodes, c),
+                        k => k as usize,
+                    };
+                    self.add_leaf(&order[start..start + count], prims)
                 } else {
                     let child_slot = self.nodes.len();
                     self.nodes.push(EMPTY_NODE);
