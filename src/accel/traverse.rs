@@ -642,8 +642,8 @@ impl WideBvh {
     /// the leaf tests compiled into one function. Measured and dropped: the
     /// same kernel compiled with `avx2,avx512f,avx512vl` (32 registers, mask
     /// compares; LLVM still spilled the ray's broadcasts and used no ymm16+):
-    /// 5 interleaved rounds, ratios to Embree, B/C/T within -6..+7%, the
-    /// Cornell box (K) -13% bounce and -16% camera.
+    /// two sessions of 5 and 7 interleaved rounds, ratios to Embree, B
+    /// -3..+7%, C -10..+9%, T -5..+3%, K -4..-16%; no consistent gain.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
@@ -762,8 +762,9 @@ impl WideBvh {
     }
 
     /// Children are entered in node order, not nearest first: sorting them
-    /// by entry distance as in `closest_generic` lost on shadow rays (5
-    /// interleaved rounds, ratio to Embree: B 1.00, C 0.99, T 0.88, K 0.87).
+    /// by entry distance as in `closest_generic` lost on shadow rays (two
+    /// sessions of 5 and 7 interleaved rounds, ratio to Embree: B 0.95-1.00,
+    /// C 0.99-1.03, T 0.88-0.91, K 0.87-0.96).
     #[inline(always)]
     fn occluded_generic(
         &self,
@@ -812,7 +813,8 @@ impl WideBvh {
     /// enters overlap instead of coming one after another when it gets
     /// there (a leaf block is 160 bytes: three or four cache lines).
     /// Prefetching the entered inner children too (four lines each) lost
-    /// 1-13% on every scene and ray set (4 interleaved rounds, BCTK).
+    /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
+    /// -13..+4%, C camera -11..-13%).
     #[inline(always)]
     fn prefetch_leaves(&self, node: &Node8, mask: u32) {
         #[cfg(target_arch = "x86_64")]
