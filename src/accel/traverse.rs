@@ -403,6 +403,9 @@ impl WideBvh {
         // leaves want them), and where each node's subtree starts in it: a
         // wide leaf's primitives are one range, not a second walk of its
         // subtree (those node reads were a fifth of the collapse's samples).
+        // The walk's own node reads (40% of the samples after that) are a
+        // pointer chase; prefetching the left child at the pre-visit did not
+        // help (5 interleaved runs on A: median collapse 316 -> 349 ms).
         let mut order: Vec<u32> = Vec::with_capacity(bvh2.primitive_indices.len());
         let mut first = vec![0u32; len];
         struct Sub {
