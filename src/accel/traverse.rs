@@ -392,40 +392,61 @@ impl WideBvh {
         let nodes = &bvh2.nodes;
         let len = nodes.len();
         // Per slot count: 0 = as with one slot fewer, else the left child's
-        // slots. `leaf[n]`: with one slot, `n` is a leaf. These two are all
+        // slots. `leaf[n]`: with one slot, `n` is a leaf (inner nodes: of
+        // this many primitives). These two and `first` below are all
         // that is kept per node: costs and primitive counts live on an
         // evaluation stack of the post-order walk (depth-sized, so the
         // build's peak memory stays within the render budget).
         let mut split = vec![[0u8; W]; len];
-        let mut leaf = vec![false; len];
+        let mut leaf = vec![0u8; len];
+        // The primitives in the walk's order (right subtree first, as the
+        // leaves want them), and where each node's subtree starts in it: a
+        // wide leaf's primitives are one range, not a second walk of its
+        // subtree (those node reads were a fifth of the collapse's samples).
+        // The walk's own node reads (40% of the samples after that) are a
+        // pointer chase; prefetching the left child at the pre-visit did not
+        // help (5 interleaved runs on A: median collapse 316 -> 349 ms).
+        let mut order: Vec<u32> = Vec::with_capacity(bvh2.primitive_indices.len());
+        let mut first = vec![0u32; len];
         struct Sub {
             cost: [f32; W],
             tris: u32,
             others: u32,
         }
         let mut vals: Vec<Sub> = Vec::new();
+        // With triangles only (the usual case) the leaves' primitives need
+        // not be looked up: those random reads were 12% of the collapse's
+        // samples on the 1M torus.
+        let all_tris = prims.iter().all(|p| matches!(p, Primitive::Triangle(_)));
         // (node, children done).
         let mut todo = vec![(0u32, false)];
         while let Some((n, done)) = todo.pop() {
             let node = &nodes[n as usize];
+            if !done {
+                first[n as usize] = order.len() as u32;
+            }
             let area = node.aabb().half_area();
             if node.is_leaf() {
                 let ids = &bvh2.primitive_indices
                     [node.first_index as usize..(node.first_index + node.prim_count) as usize];
-                let tris =
+                order.extend_from_slice(ids);
+                let tris = if all_tris {
+                    ids.len() as u32
+                } else {
                     ids.iter().filter(|&&id| matches!(prims[id as usize], Primitive::Triangle(_))).count()
-                        as u32;
+                        as u32
+                };
                 let others = ids.len() as u32 - tris;
                 let blocks = tris.div_ceil(4) as f32 + C_OTHER * others as f32;
                 vals.push(Sub { cost: [area * C_BLOCK * blocks; W], tris, others });
-                leaf[n as usize] = true;
+                leaf[n as usize] = 1;
                 continue;
             }
             if !done {
-                todo.extend([(n, true), (node.first_index + 1, false), (node.first_index, false)]);
+                todo.extend([(n, true), (node.first_index, false), (node.first_index + 1, false)]);
                 continue;
             }
-            let (r, l) = (vals.pop().expect("right child"), vals.pop().expect("left child"));
+            let (l, r) = (vals.pop().expect("left child"), vals.pop().expect("right child"));
             let (tris, others) = (l.tris + r.tris, l.others + r.others);
             // Distribute i + 1 slots over the two children.
             let mut dist = [f32::INFINITY; W];
@@ -446,7 +467,9 @@ impl WideBvh {
                 f32::INFINITY
             };
             let n = n as usize;
-            leaf[n] = leaf_cost <= inner;
+            // At most MAX_LEAF_TRIS + MAX_LEAF_OTHERS primitives, unless
+            // both costs are infinite (infinite boxes): then `u8::MAX`.
+            leaf[n] = if leaf_cost <= inner { (tris + others).min(u8::MAX as u32) as u8 } else { 0 };
             let mut cost = [f32::INFINITY; W];
             cost[0] = leaf_cost.min(inner);
             split[n][0] = dist_k[W - 1];
@@ -459,6 +482,18 @@ impl WideBvh {
                 }
             }
             vals.push(Sub { cost, tris, others });
+            // Subtree sizes: the end of `n`'s range is where the walk is now.
+            debug_assert!(order.len() - first[n] as usize == (tris + others) as usize);
+        }
+        // The primitive count of subtree `n` (only for leaves of infinite
+        // boxes, whose count `leaf` does not hold).
+        fn subtree_prims(nodes: &[obvhs::bvh2::node::Bvh2Node], n: u32) -> usize {
+            let m = &nodes[n as usize];
+            if m.is_leaf() {
+                m.prim_count as usize
+            } else {
+                subtree_prims(nodes, m.first_index) + subtree_prims(nodes, m.first_index + 1)
+            }
         }
         // The child slots of subtree `n` given `i + 1` slots.
         fn gather(
@@ -486,12 +521,11 @@ impl WideBvh {
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
         let mut kids = Vec::with_capacity(W);
-        let mut ids = Vec::new();
         while let Some((id, slot, depth)) = work.pop() {
             depth_max = depth_max.max(depth);
             kids.clear();
             let node = &nodes[id as usize];
-            if leaf[id as usize] {
+            if leaf[id as usize] != 0 {
                 kids.push(id);
             } else {
                 let k = split[id as usize][0] as usize;
@@ -507,22 +541,15 @@ impl WideBvh {
                     wide.bounds[2 * a][lane] = b.min[a];
                     wide.bounds[2 * a + 1][lane] = b.max[a];
                 }
-                wide.child[lane] = if leaf[c as usize] {
+                wide.child[lane] = if leaf[c as usize] != 0 {
                     // All primitives of the subtree.
-                    ids.clear();
-                    let mut todo = vec![c];
-                    while let Some(m) = todo.pop() {
-                        let m = &nodes[m as usize];
-                        if m.is_leaf() {
-                            ids.extend_from_slice(
-                                &bvh2.primitive_indices
-                                    [m.first_index as usize..(m.first_index + m.prim_count) as usize],
-                            );
-                        } else {
-                            todo.extend([m.first_index, m.first_index + 1]);
-                        }
-                    }
-                    self.add_leaf(&ids, prims)
+                    let start = first[c as usize] as usize;
+                    let count = match leaf[c as usize] {
+                        _ if n.is_leaf() => n.prim_count as usize,
+                        u8::MAX => subtree_prims(nodes, c),
+                        k => k as usize,
+                    };
+                    self.add_leaf(&order[start..start + count], prims)
                 } else {
                     let child_slot = self.nodes.len();
                     self.nodes.push(EMPTY_NODE);
@@ -615,7 +642,11 @@ impl WideBvh {
     }
 
     /// [`WideBvh::intersect`] on AVX2: the per-ray setup, the traversal and
-    /// the leaf tests compiled into one function.
+    /// the leaf tests compiled into one function. Measured and dropped: the
+    /// same kernel compiled with `avx2,avx512f,avx512vl` (32 registers, mask
+    /// compares; LLVM still spilled the ray's broadcasts and used no ymm16+):
+    /// two sessions of 5 and 7 interleaved rounds, ratios to Embree, B
+    /// -3..+7%, C -10..+9%, T -5..+3%, K -4..-16%; no consistent gain.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
@@ -733,6 +764,10 @@ impl WideBvh {
         }
     }
 
+    /// Children are entered in node order, not nearest first: sorting them
+    /// by entry distance as in `closest_generic` lost on shadow rays (two
+    /// sessions of 5 and 7 interleaved rounds, ratio to Embree: B 0.95-1.00,
+    /// C 0.99-1.03, T 0.88-0.91, K 0.87-0.96).
     #[inline(always)]
     fn occluded_generic(
         &self,
@@ -780,6 +815,9 @@ impl WideBvh {
     /// the children in `mask`, so that the cache misses of the leaves a ray
     /// enters overlap instead of coming one after another when it gets
     /// there (a leaf block is 160 bytes: three or four cache lines).
+    /// Prefetching the entered inner children too (four lines each) lost
+    /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
+    /// -13..+4%, C camera -11..-13%).
     #[inline(always)]
     fn prefetch_leaves(&self, node: &Node8, mask: u32) {
         #[cfg(target_arch = "x86_64")]
@@ -886,16 +924,16 @@ struct Packet<'a> {
 impl<'a> Packet<'a> {
     /// `None` when the direction signs differ within the packet. Lanes past
     /// the last ray repeat ray 0 (so the bounds need no masks), with
-    /// `tmin = inf`. The per-lane loops are branch-free, so they compile to
+    /// `tmin = inf`. `avx2`: the CPU has AVX2 ([`WideBvh`]'s cached flag). The per-lane loops are branch-free, so they compile to
     /// SIMD ([`Packet::new_avx512`]: 16 lanes at once).
     #[inline(always)]
-    fn new(rays: &'a [Ray]) -> Option<Packet<'a>> {
+    fn new(rays: &'a [Ray], avx2: bool) -> Option<Packet<'a>> {
         debug_assert!(!rays.is_empty() && rays.len() <= PACKET);
         let n = rays.len();
         let mut o = [[0.0; PACKET]; 3];
         let mut d = [[0.0; PACKET]; 3];
         let mut tmin = [f32::INFINITY; PACKET];
-        rays_to_soa(rays, &mut o, &mut d, &mut tmin);
+        rays_to_soa(rays, avx2, &mut o, &mut d, &mut tmin);
         // As `RayPre::new`, so the per-ray filter computes the same bits. A
         // lane loop per row (no sign count in it, no loop over axes around
         // it), so it compiles to one 16-lane division per axis.
@@ -925,19 +963,19 @@ impl<'a> Packet<'a> {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f")]
     fn new_avx512(rays: &'a [Ray]) -> Option<Packet<'a>> {
-        Self::new(rays)
+        Self::new(rays, true)
     }
 
-    /// [`Packet::new`], with AVX-512 code if `avx512`.
+    /// [`Packet::new`], with AVX-512 code if `avx512` (which implies `avx2`).
     #[inline(always)]
-    fn make(rays: &'a [Ray], avx512: bool) -> Option<Packet<'a>> {
+    fn make(rays: &'a [Ray], avx2: bool, avx512: bool) -> Option<Packet<'a>> {
         #[cfg(target_arch = "x86_64")]
         if avx512 {
             // SAFETY: the caller checked the CPU.
             return unsafe { Self::new_avx512(rays) };
         }
         let _ = avx512;
-        Self::new(rays)
+        Self::new(rays, avx2)
     }
 
     /// The rays of the packet entering child box `lane` of `node` within
@@ -972,13 +1010,15 @@ impl<'a> Packet<'a> {
 #[inline(never)]
 fn rays_to_soa(
     rays: &[Ray],
+    avx2: bool,
     o: &mut [[f32; PACKET]; 3],
     d: &mut [[f32; PACKET]; 3],
     tmin: &mut [f32; PACKET],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if RAY_IS_8_FLOATS && std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2; `Ray` is eight floats (checked).
+    if RAY_IS_8_FLOATS && avx2 {
+        // SAFETY: the CPU has AVX2 (the caller's flag); `Ray` is eight
+        // floats (checked).
         unsafe { rays_to_soa_avx2(rays, o, d, tmin) };
         return;
     }
@@ -1324,7 +1364,7 @@ impl WideBvh {
             out.fill(None);
             return;
         }
-        let Some(p) = Packet::make(rays, self.avx512) else {
+        let Some(p) = Packet::make(rays, self.avx2, self.avx512) else {
             for (r, o) in rays.iter().zip(out.iter_mut()) {
                 *o = self.intersect(r);
             }
@@ -1365,7 +1405,7 @@ impl WideBvh {
             out.fill(false);
             return;
         }
-        let Some(p) = Packet::make(rays, self.avx512) else {
+        let Some(p) = Packet::make(rays, self.avx2, self.avx512) else {
             for (r, o) in rays.iter().zip(out.iter_mut()) {
                 *o = self.occluded(r);
             }
@@ -1741,7 +1781,7 @@ mod tests {
                     Ray::new(o, Vec3::from(d), 0.0, f32::INFINITY)
                 })
                 .collect();
-            let p = Packet::new(&rays).expect("one sign per axis");
+            let p = Packet::new(&rays, has_avx2()).expect("one sign per axis");
             let mut node = EMPTY_NODE;
             for i in 0..7 {
                 for a in 0..3 {
