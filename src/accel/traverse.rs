@@ -26,6 +26,7 @@ use std::mem::MaybeUninit;
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
+use obvhs::ploc::PlocSearchDistance;
 
 use std::sync::Arc;
 
@@ -252,7 +253,28 @@ impl WideBvh {
             })
             .collect();
         // One primitive per BVH2 leaf: the wide collapse forms the leaves.
-        let params = BvhBuildParams { max_prims_per_leaf: 1, ..BvhBuildParams::medium_build() };
+        // PLOC with its full search distance from the first iteration
+        // (`search_depth_threshold` 0; `medium_build` uses distance 1 for
+        // the first 3) and distance 6 (`Low`) instead of 14, which keeps
+        // the build time. Per ray on bounce / shadow rays, B: nodes 8.01 /
+        // 7.63 -> 7.88 / 7.49, blocks 2.23 / 2.43 -> 2.08 / 2.21; A: nodes
+        // 9.89 / 9.76 -> 9.61 / 9.41, blocks 2.24 / 2.69 -> 2.07 / 2.42.
+        // SAH B 11.99 + 3.64 -> 11.78 + 3.32 (very_slow: 11.38 + 3.28).
+        // Single-ray traversal instructions (callgrind, 3 rounds) B / C:
+        // camera -1.8 / -1.8%, bounce -3.3 / -2.9%, shadow -4.5 / -4.4%;
+        // the renderer's Cornell box 132.7 -> 118.5 M instructions (its
+        // 25 primitives were mostly paired at distance 1). A's build: 10
+        // interleaved runs, median 1.15 -> 1.04 s wall (loaded machine;
+        // whole-bench instructions +0.39 G of 11.6 G). Search distance 14
+        // at depth 0 was slightly better per ray but doubled A's build
+        // (2.05 s vs 1.2 s); `Minimum` 2 at depth 0 mixed (B nodes down,
+        // blocks up); more reinsertion (0.1-0.5) bought less per build ms.
+        let params = BvhBuildParams {
+            max_prims_per_leaf: 1,
+            ploc_search_distance: PlocSearchDistance::Low,
+            search_depth_threshold: 0,
+            ..BvhBuildParams::medium_build()
+        };
         let bvh2 = build_bvh2(&boxes, params, &mut Default::default());
         w.collapse(&bvh2, prims);
         w
@@ -382,6 +404,11 @@ impl WideBvh {
     // -12%, and the renderer's Cornell box +9.4% instructions (callgrind,
     // 32x32 16 spp; tea set render -0.6%). A per-leaf cost
     // `area * (c + blocks)`, c = 0.5, 1, 2, gave more nodes and no gain.
+    // The split charge only inside subtrees of at most 4 primitives (one
+    // block; kernel5, c = 0.1-0.5) fills blocks (B: 2.97 -> 3.43 triangles
+    // per block) but tests no fewer of them: per ray B bounce 2.08 -> 2.12
+    // blocks, K 0.45 -> 0.49, B traversal instructions +0.4%; a block test
+    // costs the same full or not. Up to 8 primitives: B 2.08 -> 2.28.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
