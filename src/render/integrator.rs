@@ -259,7 +259,7 @@ fn trace_batch(
             }
             continue;
         };
-        path.si = world.shading_interaction(&ray, h);
+        world.shading_interaction(&ray, h, &mut path.si);
         let si = &path.si;
         res.alpha = 1.0;
         // A directly visible emitter.
@@ -383,7 +383,7 @@ fn trace_batch(
             // `prev_p`); a path that ends here leaves `active`.
             let hit = hit.as_ref();
             if let Some(h) = hit {
-                path.si = world.shading_interaction(&path.ray, h);
+                world.shading_interaction(&path.ray, h, &mut path.si);
             }
             let le = match hit {
                 Some(_) => world.emitted(&path.si, -d),

@@ -684,17 +684,22 @@ impl World {
     /// [`World::interaction`] for shading: the same, except that `uv` is
     /// left zero on shapes where nothing reads it (constant BSDF and
     /// emitter textures), which saves a sphere's `atan2` and `acos` and a
-    /// mesh's uv fetches. The image does not change.
-    #[inline]
-    pub fn shading_interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+    /// mesh's uv fetches. The image does not change. Written into `out`
+    /// (a path's own interaction) from each arm: returning it made both
+    /// arms meet in a stack temporary, built by 4–16-byte stores and then
+    /// copied by 32-byte loads that miss store forwarding (~6% of the
+    /// tile code's time in `perf -e cpu-clock`).
+    #[inline(always)]
+    pub fn shading_interaction(&self, ray: &Ray, hit: &Hit, out: &mut SurfaceInteraction) {
         let si = self.shape_of(hit.prim);
         let want_uv = self.reads_uv[si];
         if matches!(self.shapes[si].geometry, WorldGeometry::Mesh { .. }) {
             // Mesh hits (most hits) inline: the call and the general
             // function's other arms cost ~40 instructions per hit.
-            return self.interaction_of(ray, hit, si, want_uv);
+            *out = self.interaction_of(ray, hit, si, want_uv);
+        } else {
+            *out = self.interaction_outlined(ray, hit, si, want_uv);
         }
-        self.interaction_outlined(ray, hit, si, want_uv)
     }
 
     #[inline(never)]
