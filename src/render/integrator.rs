@@ -271,7 +271,12 @@ fn trace_batch(
         } else {
             Vec3::ZERO
         };
-        res.first = FirstHit { albedo, normal: si.frame.n, depth: si.t };
+        // Field by field: a `FirstHit` built whole went through a stack
+        // temporary whose 8- and 16-byte copies missed store forwarding
+        // (~2.7% of the tile code's cpu-clock samples).
+        res.first.albedo = albedo;
+        res.first.normal = si.frame.n;
+        res.first.depth = si.t;
         active[num_active] = j as u32;
         num_active += 1;
     }
