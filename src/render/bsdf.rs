@@ -131,12 +131,29 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
     if o.x == 0.0 && o.y == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, std::f32::consts::FRAC_PI_4 * (o.y / o.x))
+    // theta = φ or π/2 − φ with φ = π/4 · q, |q| ≤ 1, so cos and sin of
+    // theta are those of φ, in order or swapped.
+    let (r, phi, swap) = if o.x.abs() > o.y.abs() {
+        (o.x, std::f32::consts::FRAC_PI_4 * (o.y / o.x), false)
     } else {
-        (o.y, std::f32::consts::FRAC_PI_2 - std::f32::consts::FRAC_PI_4 * (o.x / o.y))
+        (o.y, std::f32::consts::FRAC_PI_4 * (o.x / o.y), true)
     };
-    r * Vec2::new(theta.cos(), theta.sin())
+    let (sin, cos) = sin_cos_quarter(phi);
+    if swap { r * Vec2::new(sin, cos) } else { r * Vec2::new(cos, sin) }
+}
+
+/// sin and cos of `x` in [−π/4, π/4] by their Taylor polynomials to x⁹
+/// and x¹⁰ (truncation below 2e-9, under half an ulp of the results;
+/// libm's `sincosf` is a call per diffuse sample).
+#[inline(always)]
+fn sin_cos_quarter(x: f32) -> (f32, f32) {
+    let x2 = x * x;
+    let sin =
+        x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0)))));
+    let cos = 1.0
+        + x2 * (-0.5
+            + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0 + x2 * (-1.0 / 3628800.0)))));
+    (sin, cos)
 }
 
 /// The diffuse BSDF's f·|cos θi| = ρ cos θi / π and its cosine-weighted
@@ -955,6 +972,19 @@ fn finish(wi: Vec3, weight: Vec3, pdf: f32, delta: bool) -> Option<BsdfSample> {
 #[inline]
 fn flip(w: Vec3) -> Vec3 {
     Vec3::new(w.x, w.y, -w.z)
+}
+
+/// The polynomial sin/cos stays within 2 ulp of libm over its range.
+#[cfg(test)]
+#[test]
+fn sin_cos_quarter_matches_libm() {
+    let ulp = |a: f32, b: f32| (a.to_bits() as i64 - b.to_bits() as i64).abs();
+    for i in -100_000..=100_000 {
+        let x = std::f32::consts::FRAC_PI_4 * (i as f32 / 100_000.0);
+        let (s, c) = sin_cos_quarter(x);
+        assert!(ulp(s, x.sin()) <= 2 || (s - x.sin()).abs() < 1e-12, "sin({x}) = {s}, libm {}", x.sin());
+        assert!(ulp(c, x.cos()) <= 2, "cos({x}) = {c}, libm {}", x.cos());
+    }
 }
 
 #[cfg(test)]
