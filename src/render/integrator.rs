@@ -259,7 +259,7 @@ fn trace_batch(
             }
             continue;
         };
-        path.si = world.shading_interaction(&ray, h);
+        world.shading_interaction(&ray, h, &mut path.si);
         let si = &path.si;
         res.alpha = 1.0;
         // A directly visible emitter.
@@ -271,7 +271,12 @@ fn trace_batch(
         } else {
             Vec3::ZERO
         };
-        res.first = FirstHit { albedo, normal: si.frame.n, depth: si.t };
+        // Field by field: a `FirstHit` built whole went through a stack
+        // temporary whose 8- and 16-byte copies missed store forwarding
+        // (~2.7% of the tile code's cpu-clock samples).
+        res.first.albedo = albedo;
+        res.first.normal = si.frame.n;
+        res.first.depth = si.t;
         active[num_active] = j as u32;
         num_active += 1;
     }
@@ -383,7 +388,7 @@ fn trace_batch(
             // `prev_p`); a path that ends here leaves `active`.
             let hit = hit.as_ref();
             if let Some(h) = hit {
-                path.si = world.shading_interaction(&path.ray, h);
+                world.shading_interaction(&path.ray, h, &mut path.si);
             }
             let le = match hit {
                 Some(_) => world.emitted(&path.si, -d),
