@@ -1578,7 +1578,8 @@ fn has_avx512() -> bool {
     }
 }
 
-fn has_avx2() -> bool {
+/// Whether this CPU has AVX2 (also chooses the renderer's AVX2 tile code).
+pub(crate) fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx2")

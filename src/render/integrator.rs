@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::accel::Hit;
+use crate::accel::traverse::has_avx2;
 use crate::math::{Ray, Vec2, Vec3};
 use crate::render::IntegratorSettings;
 use crate::render::camera::{Camera, RayGenerator};
@@ -708,19 +709,8 @@ struct TileScratch {
     block_index: Vec<u32>,
 }
 
-/// Whether [`render_tile_avx2`] may run here (detected once per render).
-fn has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
-
-/// [`render_tile`], compiled for AVX2 when `avx2` (from [`has_avx2`]).
+/// [`render_tile`], compiled for AVX2 when `avx2` (from
+/// [`has_avx2`], detected once per render).
 #[allow(clippy::too_many_arguments)]
 fn render_tile_dispatch(
     avx2: bool,
