@@ -116,7 +116,7 @@ impl Default for Bsdf {
     }
 }
 
-const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
+pub(crate) const INV_PI: f32 = std::f32::consts::FRAC_1_PI;
 
 /// Cosine-weighted hemisphere direction (Malley's method, concentric map).
 pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3 {
@@ -146,7 +146,7 @@ pub fn sample_concentric_disk(u: Vec2) -> Vec2 {
 /// and x¹⁰ (truncation below 2e-9, under half an ulp of the results;
 /// libm's `sincosf` is a call per diffuse sample).
 #[inline(always)]
-fn sin_cos_quarter(x: f32) -> (f32, f32) {
+pub(crate) fn sin_cos_quarter(x: f32) -> (f32, f32) {
     let x2 = x * x;
     let sin =
         x * (1.0 + x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0)))));

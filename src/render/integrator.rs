@@ -20,10 +20,16 @@ use crate::accel::Hit;
 use crate::accel::traverse::has_avx2;
 use crate::math::{Ray, Vec2, Vec3};
 use crate::render::IntegratorSettings;
+use crate::render::bsdf::Bsdf;
 use crate::render::camera::{Camera, RayGenerator};
 use crate::render::film::{Film, FilmSettings, Layer, PixelFormat, Rfilter};
 use crate::render::sampler::Sampler;
+use crate::render::texture::Texture;
 use crate::render::world::{EmitterSample, SurfaceInteraction, World};
+
+#[path = "diffuse_lanes.rs"]
+mod diffuse_lanes;
+use diffuse_lanes::{DiffuseLanes, LANES, SampleLanes, ShadowLanes, lane_ray, sample8, shadow8};
 
 /// Which extra layers to write.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -167,6 +173,16 @@ struct Batch {
     /// Continuation rays of `next`, and their hits.
     next_rays: Vec<Ray>,
     next_hits: Vec<Option<Hit>>,
+    /// Per BSDF its reflectance if it is diffuse with a constant one.
+    diffuse_rho: Vec<Option<Vec3>>,
+    /// The vertices shaded this step whose BSDF is such a diffuse one, in
+    /// blocks of 8 lanes ([`diffuse_lanes`]), and their emitter sampling:
+    /// points, random numbers and samples.
+    diffuse: Vec<DiffuseLanes>,
+    diffuse_p: Vec<Vec3>,
+    diffuse_u1: Vec<f32>,
+    diffuse_u2: Vec<Vec2>,
+    diffuse_es: Vec<Option<EmitterSample>>,
 }
 
 /// The first `n` elements of `v`, grown with `fill` if shorter (never
@@ -225,6 +241,12 @@ fn trace_batch(
         shadow_blocked,
         next_rays,
         next_hits,
+        diffuse_rho,
+        diffuse,
+        diffuse_p,
+        diffuse_u1,
+        diffuse_u2,
+        diffuse_es,
     } = batch;
     // Every per-step list holds at most one entry per path.
     let ray0 = Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0);
@@ -242,6 +264,17 @@ fn trace_batch(
     let shadow_blocked = slots(shadow_blocked, n, false);
     let next_rays = slots(next_rays, n, ray0);
     let next_hits = slots(next_hits, n, None);
+    let diffuse = slots(diffuse, n.div_ceil(LANES), DiffuseLanes::default());
+    let diffuse_p = slots(diffuse_p, n, Vec3::ZERO);
+    let diffuse_u1 = slots(diffuse_u1, n, 0.0);
+    let diffuse_u2 = slots(diffuse_u2, n, Vec2::ZERO);
+    let diffuse_es = slots(diffuse_es, n, None);
+    diffuse_rho.clear();
+    diffuse_rho.extend(world.bsdfs.iter().map(|b| match b {
+        Bsdf::Diffuse { reflectance: Texture::Constant(rho) } => Some(*rho),
+        _ => None,
+    }));
+    let diffuse_rho = &diffuse_rho[..];
 
     // Camera rays
     *rays += n as u64;
@@ -287,8 +320,10 @@ fn trace_batch(
         // latency chains (sqrt, division) of neighbouring paths overlap.
         // Vertices to shade, their random numbers (drawn in the order a
         // path traced alone draws them: emitter 1d + 2d, then BSDF 1d +
-        // 2d, also for delta BSDFs) and their BSDFs.
+        // 2d, also for delta BSDFs) and their BSDFs. Constant diffuse
+        // BSDFs go to the 8-lane blocks of `diffuse`, the others to `shade`.
         let mut num_shade = 0;
+        let mut num_diffuse = 0;
         for &j in &active[..num_active] {
             let path = &mut paths[j as usize];
             let si = &path.si;
@@ -298,15 +333,24 @@ fn trace_batch(
             let smp = &mut path.smp;
             let u =
                 [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
-            shade[num_shade] = Shade {
-                path: j,
-                bsdf: world.shapes[si.shape as usize].bsdf,
-                wo: si.frame.to_local(-path.ray.d.normalize()),
-                u,
-            };
-            num_shade += 1;
+            let bsdf = world.shapes[si.shape as usize].bsdf;
+            let wo = -path.ray.d.normalize();
+            if let Some(rho) = diffuse_rho[bsdf as usize] {
+                // `Frame::to_local(wo).z`: the diffuse BSDF reads no other part of wo.
+                let wo_z = wo.dot(si.frame.n);
+                let lanes = &mut diffuse[num_diffuse / LANES];
+                lanes.set(num_diffuse % LANES, j, wo_z, [u[4], u[5]], rho, si, path.throughput);
+                diffuse_p[num_diffuse] = si.p;
+                diffuse_u1[num_diffuse] = u[0];
+                diffuse_u2[num_diffuse] = Vec2::new(u[1], u[2]);
+                num_diffuse += 1;
+            } else {
+                shade[num_shade] = Shade { path: j, bsdf, wo: si.frame.to_local(wo), u };
+                num_shade += 1;
+            }
         }
         let shade = &shade[..num_shade];
+        let diffuse = &diffuse[..num_diffuse.div_ceil(LANES)];
 
         // Emitter sampling at the vertices with a non-delta BSDF (each
         // entry is written, and kept only if the BSDF is not delta)
@@ -320,6 +364,13 @@ fn trace_batch(
         }
         let emit_es = &mut emit_es[..num_emit];
         world.sample_emitters(&emit_p[..num_emit], &emit_u1[..num_emit], &emit_u2[..num_emit], emit_es);
+        let diffuse_es = &mut diffuse_es[..num_diffuse];
+        world.sample_emitters(
+            &diffuse_p[..num_diffuse],
+            &diffuse_u1[..num_diffuse],
+            &diffuse_u2[..num_diffuse],
+            diffuse_es,
+        );
 
         // Shadow rays toward the sampled emitter points, MIS-weighted
         let mut num_shadow = 0;
@@ -339,6 +390,19 @@ fn trace_batch(
                 shadow_rays[num_shadow] = spawn_ray(si, es.wi, es.dist);
                 shadow_values[num_shadow] = path.throughput * f * es.weight * w;
                 num_shadow += 1;
+            }
+        }
+        // The same for the constant diffuse vertices, 8 lanes at a time;
+        // every lane's entry is written, and kept if it has a shadow ray.
+        let mut lanes = ShadowLanes::default();
+        for (lanes_in, es) in diffuse.iter().zip(diffuse_es.chunks(LANES)) {
+            shadow8(lanes_in, es, &mut lanes);
+            for i in 0..es.len() {
+                shadow_paths[num_shadow] = lanes_in.path[i];
+                shadow_rays[num_shadow] = lane_ray(&lanes.o, &lanes.d, lanes.tmax[i], i).0;
+                let v = &lanes.value;
+                shadow_values[num_shadow] = Vec3::new(v[0][i], v[1][i], v[2][i]);
+                num_shadow += lanes.keep[i] as usize;
             }
         }
 
@@ -365,6 +429,32 @@ fn trace_batch(
             next[num_next] = v.path;
             next_rays[num_next] = ray;
             num_next += 1;
+        }
+        // The same for the constant diffuse vertices, 8 lanes at a time.
+        let mut lanes = SampleLanes::default();
+        for (k, lanes_in) in diffuse.iter().enumerate() {
+            sample8(lanes_in, &mut lanes);
+            for i in 0..(num_diffuse - LANES * k).min(LANES) {
+                if !lanes.sampled[i] {
+                    continue;
+                }
+                let path = &mut paths[lanes_in.path[i] as usize];
+                let t = &lanes.throughput;
+                path.throughput = Vec3::new(t[0][i], t[1][i], t[2][i]);
+                if !lanes.alive[i] {
+                    continue;
+                }
+                let (ray, d) = lane_ray(&lanes.o, &lanes.d, f32::INFINITY, i);
+                let p = &lanes_in.p;
+                path.d = d;
+                path.ray = ray;
+                path.prev_p = Vec3::new(p[0][i], p[1][i], p[2][i]);
+                path.prev_pdf = lanes.pdf[i];
+                path.prev_delta = false;
+                next[num_next] = lanes_in.path[i];
+                next_rays[num_next] = ray;
+                num_next += 1;
+            }
         }
 
         // Shadow rays
