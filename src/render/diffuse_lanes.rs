@@ -39,40 +39,33 @@ pub(super) struct DiffuseLanes {
 }
 
 impl DiffuseLanes {
-    /// Writes lane `i`.
+    /// Writes lane `i`'s vertex from its interaction and throughput
+    /// (`path`, `rho`, `wo_z` and `u` are written by the caller).
     #[inline(always)]
-    pub fn set(
-        &mut self,
-        i: usize,
-        path: u32,
-        wo_z: f32,
-        u: [f32; 2],
-        rho: Vec3,
-        si: &SurfaceInteraction,
-        throughput: Vec3,
-    ) {
-        let (p, ng, frame) = (si.p, si.ng, &si.frame);
-        self.path[i] = path;
-        self.wo_z[i] = wo_z;
-        self.u[0][i] = u[0];
-        self.u[1][i] = u[1];
-        for (a, (((r, q), g), w)) in rho
-            .to_array()
-            .into_iter()
-            .zip(p.to_array())
-            .zip(ng.to_array())
-            .zip(throughput.to_array())
-            .enumerate()
+    pub fn set(&mut self, i: usize, si: &SurfaceInteraction, throughput: Vec3) {
+        for (a, ((q, g), w)) in
+            si.p.to_array().into_iter().zip(si.ng.to_array()).zip(throughput.to_array()).enumerate()
         {
-            self.rho[a][i] = r;
             self.p[a][i] = q;
             self.ng[a][i] = g;
             self.throughput[a][i] = w;
         }
-        for (k, v) in [frame.s, frame.t, frame.n].into_iter().enumerate() {
+        for (k, v) in [si.frame.s, si.frame.t, si.frame.n].into_iter().enumerate() {
             for (a, x) in v.to_array().into_iter().enumerate() {
                 self.frame[3 * k + a][i] = x;
             }
+        }
+    }
+
+    /// `wo_z` from the previous ray's directions `d` (not normalised) and
+    /// the frame's normal, as `si.frame.to_local(-d.normalize()).z`.
+    #[inline(always)]
+    pub fn set_wo_z(&mut self, d: &[[f32; LANES]; 3]) {
+        for i in 0..LANES {
+            let r = 1.0 / ((d[0][i] * d[0][i]) + (d[1][i] * d[1][i]) + (d[2][i] * d[2][i])).sqrt();
+            let wo = [-(d[0][i] * r), -(d[1][i] * r), -(d[2][i] * r)];
+            self.wo_z[i] =
+                (wo[0] * self.frame[6][i]) + (wo[1] * self.frame[7][i]) + (wo[2] * self.frame[8][i]);
         }
     }
 

@@ -23,7 +23,7 @@ use crate::render::IntegratorSettings;
 use crate::render::bsdf::Bsdf;
 use crate::render::camera::{Camera, RayGenerator};
 use crate::render::film::{Film, FilmSettings, Layer, PixelFormat, Rfilter};
-use crate::render::sampler::Sampler;
+use crate::render::sampler::{Sampler, Sampler8};
 use crate::render::texture::Texture;
 use crate::render::world::{EmitterSample, SurfaceInteraction, World};
 
@@ -330,23 +330,48 @@ fn trace_batch(
             if path.depth >= max_depth {
                 continue;
             }
+            let bsdf = world.shapes[si.shape as usize].bsdf;
+            if let Some(rho) = diffuse_rho[bsdf as usize] {
+                let (lanes, i) = (&mut diffuse[num_diffuse / LANES], num_diffuse % LANES);
+                lanes.path[i] = j;
+                for (a, r) in rho.to_array().into_iter().enumerate() {
+                    lanes.rho[a][i] = r;
+                }
+                num_diffuse += 1;
+                continue;
+            }
             let smp = &mut path.smp;
             let u =
                 [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
-            let bsdf = world.shapes[si.shape as usize].bsdf;
-            let wo = -path.ray.d.normalize();
-            if let Some(rho) = diffuse_rho[bsdf as usize] {
-                // `Frame::to_local(wo).z`: the diffuse BSDF reads no other part of wo.
-                let wo_z = wo.dot(si.frame.n);
-                let lanes = &mut diffuse[num_diffuse / LANES];
-                lanes.set(num_diffuse % LANES, j, wo_z, [u[4], u[5]], rho, si, path.throughput);
-                diffuse_p[num_diffuse] = si.p;
-                diffuse_u1[num_diffuse] = u[0];
-                diffuse_u2[num_diffuse] = Vec2::new(u[1], u[2]);
-                num_diffuse += 1;
-            } else {
-                shade[num_shade] = Shade { path: j, bsdf, wo: si.frame.to_local(wo), u };
-                num_shade += 1;
+            let wo = si.frame.to_local(-path.ray.d.normalize());
+            shade[num_shade] = Shade { path: j, bsdf, wo, u };
+            num_shade += 1;
+        }
+        // The diffuse blocks' random numbers (lane-wise samplers), wo.z
+        // (the diffuse BSDF reads no other part of wo) and vertices.
+        for (k, lanes) in diffuse[..num_diffuse.div_ceil(LANES)].iter_mut().enumerate() {
+            let c = (num_diffuse - LANES * k).min(LANES);
+            let mut smp = Sampler8::default();
+            let mut d = [[0.0f32; LANES]; 3];
+            for i in 0..c {
+                let path = &paths[lanes.path[i] as usize];
+                smp.set(i, &path.smp);
+                for (a, x) in path.ray.d.to_array().into_iter().enumerate() {
+                    d[a][i] = x;
+                }
+                lanes.set(i, &path.si, path.throughput);
+            }
+            let u =
+                [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
+            lanes.set_wo_z(&d);
+            lanes.u = [u[4], u[5]];
+            for i in 0..c {
+                let path = &mut paths[lanes.path[i] as usize];
+                path.smp = smp.get(i);
+                let m = LANES * k + i;
+                diffuse_p[m] = path.si.p;
+                diffuse_u1[m] = u[0][i];
+                diffuse_u2[m] = Vec2::new(u[1][i], u[2][i]);
             }
         }
         let shade = &shade[..num_shade];

@@ -50,6 +50,44 @@ impl Sampler {
     }
 }
 
+/// Eight [`Sampler`]s side by side, advanced lane-wise with the same
+/// integer arithmetic (so each lane's numbers are those its sampler would
+/// draw), in loops the compiler vectorises.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Sampler8 {
+    state: [u64; 8],
+    inc: [u64; 8],
+}
+
+impl Sampler8 {
+    /// Puts `s` in lane `i`.
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, s: &Sampler) {
+        self.state[i] = s.state;
+        self.inc[i] = s.inc;
+    }
+
+    /// Lane `i`'s sampler.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Sampler {
+        Sampler { state: self.state[i], inc: self.inc[i] }
+    }
+
+    /// [`Sampler::next_1d`] of every lane.
+    #[inline(always)]
+    pub fn next_1d(&mut self) -> [f32; 8] {
+        let mut u = [0.0f32; 8];
+        for (i, u) in u.iter_mut().enumerate() {
+            let old = self.state[i];
+            self.state[i] = old.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(self.inc[i]);
+            let xorshifted = (((old >> 18) ^ old) >> 27) as u32;
+            let rot = (old >> 59) as u32;
+            *u = (xorshifted.rotate_right(rot) >> 8) as f32 * (1.0 / (1u32 << 24) as f32);
+        }
+        u
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -73,5 +111,24 @@ mod tests {
         let mut s = Sampler::new(0, 0, 0, 0);
         let mean: f32 = (0..100_000).map(|_| s.next_1d()).sum::<f32>() / 100_000.0;
         assert!((mean - 0.5).abs() < 0.01);
+    }
+
+    /// Each lane of a `Sampler8` draws what its own sampler draws.
+    #[test]
+    fn lanes_match_one_sampler() {
+        let mut one: Vec<Sampler> = (0..8).map(|i| Sampler::new(7, i, 3 * i, 11)).collect();
+        let mut lanes = Sampler8::default();
+        for (i, s) in one.iter().enumerate() {
+            lanes.set(i, s);
+        }
+        for _ in 0..50 {
+            let u = lanes.next_1d();
+            for (i, s) in one.iter_mut().enumerate() {
+                assert_eq!(u[i].to_bits(), s.next_1d().to_bits());
+            }
+        }
+        for (i, s) in one.iter_mut().enumerate() {
+            assert_eq!(lanes.get(i).next_u32(), s.next_u32());
+        }
     }
 }
