@@ -100,6 +100,34 @@ impl RayGenerator {
         let cos = 1.0 / len;
         Ray::new(self.origin, d / len, self.near / cos, self.far / cos)
     }
+
+    /// [`RayGenerator::generate`] for 8 film positions (`p[0]` x, `p[1]`
+    /// y) lane-wise, with the same operations per lane: the unit
+    /// directions (before [`Ray::new`]'s `-0.0` fix), `tmin` and `tmax`.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    pub fn generate8(&self, p: &[[f32; 8]; 2]) -> ([[f32; 8]; 3], [f32; 8], [f32; 8]) {
+        let (mut d, mut tmin, mut tmax) = ([[0.0f32; 8]; 3], [0.0f32; 8], [0.0f32; 8]);
+        let (f, r, u) = (self.forward.to_array(), self.right.to_array(), self.up.to_array());
+        for i in 0..8 {
+            let nx = p[0][i] * self.inv_size.x * 2.0 - 1.0;
+            let ny = p[1][i] * self.inv_size.y * 2.0 - 1.0;
+            let v: [f32; 3] = std::array::from_fn(|a| (f[a] + r[a] * nx) - u[a] * ny);
+            let len = ((v[0] * v[0]) + (v[1] * v[1]) + (v[2] * v[2])).sqrt();
+            let cos = 1.0 / len;
+            for a in 0..3 {
+                d[a][i] = v[a] / len;
+            }
+            tmin[i] = self.near / cos;
+            tmax[i] = self.far / cos;
+        }
+        (d, tmin, tmax)
+    }
+
+    /// The rays' common origin.
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
 }
 
 #[cfg(test)]

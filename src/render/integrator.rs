@@ -822,6 +822,8 @@ struct TileScratch {
     results: Vec<SampleResult>,
     positions: Vec<Vec2>,
     block_index: Vec<u32>,
+    /// The tile's pixels in block order.
+    block_pixels: Vec<[u32; 2]>,
 }
 
 /// [`render_tile`], compiled for AVX2 when `avx2` (from
@@ -876,17 +878,19 @@ fn render_tile(
 ) {
     let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
     let per_batch = (MAX_BATCH / pixels.max(1)).max(1);
-    let TileScratch { batch, results, positions, block_index } = scratch;
+    let TileScratch { batch, results, positions, block_index, block_pixels } = scratch;
     // Pixel (row-major in the tile) → its place in block order.
     let tw = acc.px1 - acc.px0;
     block_index.clear();
     block_index.resize(pixels as usize, 0);
+    block_pixels.clear();
     let mut next = 0;
     for by in (acc.py0..acc.py1).step_by(BLOCK as usize) {
         for bx in (acc.px0..acc.px1).step_by(BLOCK as usize) {
             for py in by..(by + BLOCK).min(acc.py1) {
                 for px in bx..(bx + BLOCK).min(acc.px1) {
                     block_index[((py - acc.py0) * tw + (px - acc.px0)) as usize] = next;
+                    block_pixels.push([px, py]);
                     next += 1;
                 }
             }
@@ -899,31 +903,38 @@ fn render_tile(
         batch.paths.clear();
         batch.rays.clear();
         positions.clear();
+        // 8 pixels at a time: samplers and camera rays lane-wise.
+        let origin = generator.origin();
         for s in b0..b1 {
-            for by in (acc.py0..acc.py1).step_by(BLOCK as usize) {
-                for bx in (acc.px0..acc.px1).step_by(BLOCK as usize) {
-                    for py in by..(by + BLOCK).min(acc.py1) {
-                        for px in bx..(bx + BLOCK).min(acc.px1) {
-                            let mut smp = Sampler::new(job.seed, px, py, s);
-                            let pos = Vec2::new(px as f32, py as f32) + smp.next_2d();
-                            let ray = generator.generate(pos);
-                            batch.rays.push(ray);
-                            batch.paths.push(Path {
-                                smp,
-                                ray,
-                                d: ray.d,
-                                l: Vec3::ZERO,
-                                throughput: Vec3::ONE,
-                                eta: 1.0,
-                                depth: 0,
-                                prev_p: Vec3::ZERO,
-                                prev_pdf: 0.0,
-                                prev_delta: false,
-                                si: NO_INTERACTION,
-                            });
-                            positions.push(pos);
-                        }
-                    }
+            for chunk in block_pixels.chunks(8) {
+                let (mut x, mut y) = ([0u32; 8], [0u32; 8]);
+                for (i, &[px, py]) in chunk.iter().enumerate() {
+                    (x[i], y[i]) = (px, py);
+                }
+                let mut smp = Sampler8::new(job.seed, &x, &y, s);
+                let u = [smp.next_1d(), smp.next_1d()];
+                let pos: [[f32; 8]; 2] = [
+                    std::array::from_fn(|i| x[i] as f32 + u[0][i]),
+                    std::array::from_fn(|i| y[i] as f32 + u[1][i]),
+                ];
+                let (d, tmin, tmax) = generator.generate8(&pos);
+                for i in 0..chunk.len() {
+                    let ray = Ray::new(origin, Vec3::new(d[0][i], d[1][i], d[2][i]), tmin[i], tmax[i]);
+                    batch.rays.push(ray);
+                    batch.paths.push(Path {
+                        smp: smp.get(i),
+                        ray,
+                        d: ray.d,
+                        l: Vec3::ZERO,
+                        throughput: Vec3::ONE,
+                        eta: 1.0,
+                        depth: 0,
+                        prev_p: Vec3::ZERO,
+                        prev_pdf: 0.0,
+                        prev_delta: false,
+                        si: NO_INTERACTION,
+                    });
+                    positions.push(Vec2::new(pos[0][i], pos[1][i]));
                 }
             }
         }

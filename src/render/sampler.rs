@@ -60,6 +60,25 @@ pub struct Sampler8 {
 }
 
 impl Sampler8 {
+    /// [`Sampler::new`] of sample `index` of pixel (`x[i]`, `y[i]`) in
+    /// every lane `i`.
+    #[inline(always)]
+    pub fn new(seed: u64, x: &[u32; 8], y: &[u32; 8], index: u32) -> Self {
+        let mut r = Sampler8::default();
+        let mut s = [0u64; 8];
+        for i in 0..8 {
+            let pixel = ((y[i] as u64) << 32) | x[i] as u64;
+            s[i] = mix64(seed ^ mix64(pixel ^ mix64(index as u64 + 0x9e37_79b9_7f4a_7c15)));
+            let stream = mix64(s[i] ^ 0xda94_2042_e4dd_58b5);
+            r.inc[i] = (stream << 1) | 1;
+            // The first `next_u32` from state 0, then `state += s`.
+            r.state[i] =
+                0u64.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(r.inc[i]).wrapping_add(s[i]);
+        }
+        r.next_1d();
+        r
+    }
+
     /// Puts `s` in lane `i`.
     #[inline(always)]
     pub fn set(&mut self, i: usize, s: &Sampler) {
@@ -129,6 +148,12 @@ mod tests {
         }
         for (i, s) in one.iter_mut().enumerate() {
             assert_eq!(lanes.get(i).next_u32(), s.next_u32());
+        }
+        let (x, y) = (std::array::from_fn(|i| 3 * i as u32), std::array::from_fn(|i| 100 - i as u32));
+        let lanes = Sampler8::new(42, &x, &y, 9);
+        for i in 0..8 {
+            let (mut a, mut b) = (lanes.get(i), Sampler::new(42, x[i], y[i], 9));
+            assert_eq!((a.next_u32(), a.next_u32()), (b.next_u32(), b.next_u32()));
         }
     }
 }
