@@ -134,6 +134,32 @@ impl RayGenerator {
 mod tests {
     use super::*;
 
+    /// `generate8` gives `generate`'s bits in every lane.
+    #[test]
+    fn generate8_matches_generate() {
+        let cam = Camera {
+            fov: 39.3,
+            fov_axis: FovAxis::X,
+            world_from_camera: Mat4::from_translation(Vec3::new(0.3, 1.0, 6.8)) * Mat4::from_rotation_y(2.9),
+            ..Default::default()
+        };
+        let g = cam.ray_generator(96, 64);
+        for k in 0..64 {
+            let p: [[f32; 8]; 2] = [
+                std::array::from_fn(|i| (k * 8 + i) as f32 * 0.187 % 96.0),
+                std::array::from_fn(|i| (k * 5 + 3 * i) as f32 * 0.731 % 64.0),
+            ];
+            let (d, tmin, tmax) = g.generate8(&p);
+            for i in 0..8 {
+                let r = g.generate(Vec2::new(p[0][i], p[1][i]));
+                let lane = Ray::new(g.origin(), Vec3::new(d[0][i], d[1][i], d[2][i]), tmin[i], tmax[i]);
+                assert_eq!(r.o.to_array().map(f32::to_bits), lane.o.to_array().map(f32::to_bits));
+                assert_eq!(r.d.to_array().map(f32::to_bits), lane.d.to_array().map(f32::to_bits));
+                assert_eq!((r.tmin.to_bits(), r.tmax.to_bits()), (lane.tmin.to_bits(), lane.tmax.to_bits()));
+            }
+        }
+    }
+
     #[test]
     fn mitsuba_x_flip_and_fov_axes() {
         // Mitsuba: film x = 0 gives direction (0.707, 0, 0.707) at fov 90.

@@ -10,6 +10,10 @@
 //! branches and no FMA, so the compiler vectorises the loops and the
 //! results are the same bits.
 
+// Lane loops index several arrays by lane; `!(x <= 0.0)` keeps the scalar
+// code's tests as written (a NaN passes them).
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::math::{Ray, Vec3};
 use crate::render::bsdf::{INV_PI, sin_cos_quarter};
 use crate::render::world::{EmitterSample, SurfaceInteraction};

@@ -183,6 +183,9 @@ struct Batch {
     diffuse_u1: Vec<f32>,
     diffuse_u2: Vec<Vec2>,
     diffuse_es: Vec<Option<EmitterSample>>,
+    /// Shade every vertex with the one-vertex loops (for the test that
+    /// the 8-lane blocks give their bits).
+    one_vertex: bool,
 }
 
 /// The first `n` elements of `v`, grown with `fill` if shorter (never
@@ -247,6 +250,7 @@ fn trace_batch(
         diffuse_u1,
         diffuse_u2,
         diffuse_es,
+        one_vertex,
     } = batch;
     // Every per-step list holds at most one entry per path.
     let ray0 = Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0);
@@ -271,7 +275,7 @@ fn trace_batch(
     let diffuse_es = slots(diffuse_es, n, None);
     diffuse_rho.clear();
     diffuse_rho.extend(world.bsdfs.iter().map(|b| match b {
-        Bsdf::Diffuse { reflectance: Texture::Constant(rho) } => Some(*rho),
+        Bsdf::Diffuse { reflectance: Texture::Constant(rho) } if !*one_vertex => Some(*rho),
         _ => None,
     }));
     let diffuse_rho = &diffuse_rho[..];
@@ -629,12 +633,19 @@ fn pass_ranges(spp: u32) -> Vec<(u32, u32)> {
 /// (after a whole pass) when `control.cancel` is set; the film's `spp`
 /// says how many samples per pixel it holds.
 pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film, RenderStats) {
-    render_on(world, job, control, has_avx2())
+    render_on(world, job, control, has_avx2(), true)
 }
 
 /// [`render`] with the tile code's AVX2 copy (`avx2`, which the CPU must
-/// have) or the portable one; both give the same bits.
-fn render_on(world: &World, job: &RenderJob, control: &RenderControl, avx2: bool) -> (Film, RenderStats) {
+/// have) or the portable one, and with the 8-lane shading of constant
+/// diffuse vertices (`lanes`) or without; all give the same bits.
+fn render_on(
+    world: &World,
+    job: &RenderJob,
+    control: &RenderControl,
+    avx2: bool,
+    lanes: bool,
+) -> (Film, RenderStats) {
     let (width, height) = (job.film.width, job.film.height);
     let generator = job.camera.ray_generator(width, height);
     let tiles_x = width.div_ceil(TILE);
@@ -648,8 +659,12 @@ fn render_on(world: &World, job: &RenderJob, control: &RenderControl, avx2: bool
     // Per thread, for the whole render: `for_each_init` would build them
     // per rayon job (about twice per pass and thread), regrowing every
     // batch buffer (~0.4 MB) by reallocation and copies each time.
-    let scratch: Vec<Mutex<TileScratch>> =
-        (0..rayon::current_num_threads().max(1)).map(|_| Mutex::default()).collect();
+    let scratch: Vec<Mutex<TileScratch>> = (0..rayon::current_num_threads().max(1))
+        .map(|_| {
+            let batch = Batch { one_vertex: !lanes, ..Default::default() };
+            Mutex::new(TileScratch { batch, ..Default::default() })
+        })
+        .collect();
     let mut spp_done = 0;
     let mut last_checkpoint = Instant::now();
     for (s0, s1) in pass_ranges(job.spp) {
@@ -1005,7 +1020,8 @@ mod tests {
 
     /// The AVX2 copy of the tile code and the portable one give the same
     /// bits (every BSDF of the materials scene, the Cornell box's lights),
-    /// radiance and AOVs alike.
+    /// radiance and AOVs alike, with and without the 8-lane shading of
+    /// constant diffuse vertices.
     #[test]
     fn avx2_copy_matches_portable_code() {
         if !has_avx2() {
@@ -1025,9 +1041,12 @@ mod tests {
                 seed: scene.sampler.seed,
                 aovs: Aovs { albedo: true, normal: true, depth: true, variance: true },
             };
-            let portable = render_on(&world, &job, &RenderControl::none(), false);
-            let avx2 = render_on(&world, &job, &RenderControl::none(), true);
+            let portable = render_on(&world, &job, &RenderControl::none(), false, true);
+            let avx2 = render_on(&world, &job, &RenderControl::none(), true, true);
+            let one_vertex = render_on(&world, &job, &RenderControl::none(), true, false);
+            let one_vertex_portable = render_on(&world, &job, &RenderControl::none(), false, false);
             assert_eq!(portable.1, avx2.1, "{name}: stats");
+            assert_eq!(one_vertex.1, avx2.1, "{name}: stats");
             let bits = |f: &Film| {
                 let mut v: Vec<u32> = f.rgb.iter().flat_map(|c| c.to_array()).map(f32::to_bits).collect();
                 v.extend(f.alpha.iter().map(|a| a.to_bits()));
@@ -1036,6 +1055,8 @@ mod tests {
             };
             assert_eq!(portable.0.width, 24, "{name}: the defines reached the film");
             assert!(bits(&portable.0) == bits(&avx2.0), "{name}: the AVX2 tile code changed the image");
+            assert!(bits(&one_vertex.0) == bits(&avx2.0), "{name}: the 8-lane shading changed the image");
+            assert!(bits(&one_vertex_portable.0) == bits(&portable.0), "{name}: the portable 8-lane shading");
         }
     }
 }
