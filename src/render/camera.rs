@@ -100,11 +100,65 @@ impl RayGenerator {
         let cos = 1.0 / len;
         Ray::new(self.origin, d / len, self.near / cos, self.far / cos)
     }
+
+    /// [`RayGenerator::generate`] for 8 film positions (`p[0]` x, `p[1]`
+    /// y) lane-wise, with the same operations per lane: the unit
+    /// directions (before [`Ray::new`]'s `-0.0` fix), `tmin` and `tmax`.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    pub fn generate8(&self, p: &[[f32; 8]; 2]) -> ([[f32; 8]; 3], [f32; 8], [f32; 8]) {
+        let (mut d, mut tmin, mut tmax) = ([[0.0f32; 8]; 3], [0.0f32; 8], [0.0f32; 8]);
+        let (f, r, u) = (self.forward.to_array(), self.right.to_array(), self.up.to_array());
+        for i in 0..8 {
+            let nx = p[0][i] * self.inv_size.x * 2.0 - 1.0;
+            let ny = p[1][i] * self.inv_size.y * 2.0 - 1.0;
+            let v: [f32; 3] = std::array::from_fn(|a| (f[a] + r[a] * nx) - u[a] * ny);
+            let len = ((v[0] * v[0]) + (v[1] * v[1]) + (v[2] * v[2])).sqrt();
+            let cos = 1.0 / len;
+            for a in 0..3 {
+                d[a][i] = v[a] / len;
+            }
+            tmin[i] = self.near / cos;
+            tmax[i] = self.far / cos;
+        }
+        (d, tmin, tmax)
+    }
+
+    /// The rays' common origin.
+    pub fn origin(&self) -> Vec3 {
+        self.origin
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `generate8` gives `generate`'s bits in every lane.
+    #[test]
+    fn generate8_matches_generate() {
+        let cam = Camera {
+            fov: 39.3,
+            fov_axis: FovAxis::X,
+            world_from_camera: Mat4::from_translation(Vec3::new(0.3, 1.0, 6.8)) * Mat4::from_rotation_y(2.9),
+            ..Default::default()
+        };
+        let g = cam.ray_generator(96, 64);
+        for k in 0..64 {
+            let p: [[f32; 8]; 2] = [
+                std::array::from_fn(|i| (k * 8 + i) as f32 * 0.187 % 96.0),
+                std::array::from_fn(|i| (k * 5 + 3 * i) as f32 * 0.731 % 64.0),
+            ];
+            let (d, tmin, tmax) = g.generate8(&p);
+            for i in 0..8 {
+                let r = g.generate(Vec2::new(p[0][i], p[1][i]));
+                let lane = Ray::new(g.origin(), Vec3::new(d[0][i], d[1][i], d[2][i]), tmin[i], tmax[i]);
+                assert_eq!(r.o.to_array().map(f32::to_bits), lane.o.to_array().map(f32::to_bits));
+                assert_eq!(r.d.to_array().map(f32::to_bits), lane.d.to_array().map(f32::to_bits));
+                assert_eq!((r.tmin.to_bits(), r.tmax.to_bits()), (lane.tmin.to_bits(), lane.tmax.to_bits()));
+            }
+        }
+    }
 
     #[test]
     fn mitsuba_x_flip_and_fov_axes() {

@@ -20,10 +20,16 @@ use crate::accel::Hit;
 use crate::accel::traverse::has_avx2;
 use crate::math::{Ray, Vec2, Vec3};
 use crate::render::IntegratorSettings;
+use crate::render::bsdf::Bsdf;
 use crate::render::camera::{Camera, RayGenerator};
 use crate::render::film::{Film, FilmSettings, Layer, PixelFormat, Rfilter};
-use crate::render::sampler::Sampler;
+use crate::render::sampler::{Sampler, Sampler8};
+use crate::render::texture::Texture;
 use crate::render::world::{EmitterSample, SurfaceInteraction, World};
+
+#[path = "diffuse_lanes.rs"]
+mod diffuse_lanes;
+use diffuse_lanes::{DiffuseLanes, LANES, SampleLanes, ShadowLanes, lane_ray, sample8, shadow8};
 
 /// Which extra layers to write.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -167,6 +173,19 @@ struct Batch {
     /// Continuation rays of `next`, and their hits.
     next_rays: Vec<Ray>,
     next_hits: Vec<Option<Hit>>,
+    /// Per BSDF its reflectance if it is diffuse with a constant one.
+    diffuse_rho: Vec<Option<Vec3>>,
+    /// The vertices shaded this step whose BSDF is such a diffuse one, in
+    /// blocks of 8 lanes ([`diffuse_lanes`]), and their emitter sampling:
+    /// points, random numbers and samples.
+    diffuse: Vec<DiffuseLanes>,
+    diffuse_p: Vec<Vec3>,
+    diffuse_u1: Vec<f32>,
+    diffuse_u2: Vec<Vec2>,
+    diffuse_es: Vec<Option<EmitterSample>>,
+    /// Shade every vertex with the one-vertex loops (for the test that
+    /// the 8-lane blocks give their bits).
+    one_vertex: bool,
 }
 
 /// The first `n` elements of `v`, grown with `fill` if shorter (never
@@ -225,6 +244,13 @@ fn trace_batch(
         shadow_blocked,
         next_rays,
         next_hits,
+        diffuse_rho,
+        diffuse,
+        diffuse_p,
+        diffuse_u1,
+        diffuse_u2,
+        diffuse_es,
+        one_vertex,
     } = batch;
     // Every per-step list holds at most one entry per path.
     let ray0 = Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0);
@@ -242,6 +268,17 @@ fn trace_batch(
     let shadow_blocked = slots(shadow_blocked, n, false);
     let next_rays = slots(next_rays, n, ray0);
     let next_hits = slots(next_hits, n, None);
+    let diffuse = slots(diffuse, n.div_ceil(LANES), DiffuseLanes::default());
+    let diffuse_p = slots(diffuse_p, n, Vec3::ZERO);
+    let diffuse_u1 = slots(diffuse_u1, n, 0.0);
+    let diffuse_u2 = slots(diffuse_u2, n, Vec2::ZERO);
+    let diffuse_es = slots(diffuse_es, n, None);
+    diffuse_rho.clear();
+    diffuse_rho.extend(world.bsdfs.iter().map(|b| match b {
+        Bsdf::Diffuse { reflectance: Texture::Constant(rho) } if !*one_vertex => Some(*rho),
+        _ => None,
+    }));
+    let diffuse_rho = &diffuse_rho[..];
 
     // Camera rays
     *rays += n as u64;
@@ -287,26 +324,62 @@ fn trace_batch(
         // latency chains (sqrt, division) of neighbouring paths overlap.
         // Vertices to shade, their random numbers (drawn in the order a
         // path traced alone draws them: emitter 1d + 2d, then BSDF 1d +
-        // 2d, also for delta BSDFs) and their BSDFs.
+        // 2d, also for delta BSDFs) and their BSDFs. Constant diffuse
+        // BSDFs go to the 8-lane blocks of `diffuse`, the others to `shade`.
         let mut num_shade = 0;
+        let mut num_diffuse = 0;
         for &j in &active[..num_active] {
             let path = &mut paths[j as usize];
             let si = &path.si;
             if path.depth >= max_depth {
                 continue;
             }
+            let bsdf = world.shapes[si.shape as usize].bsdf;
+            if let Some(rho) = diffuse_rho[bsdf as usize] {
+                let (lanes, i) = (&mut diffuse[num_diffuse / LANES], num_diffuse % LANES);
+                lanes.path[i] = j;
+                for (a, r) in rho.to_array().into_iter().enumerate() {
+                    lanes.rho[a][i] = r;
+                }
+                num_diffuse += 1;
+                continue;
+            }
             let smp = &mut path.smp;
             let u =
                 [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
-            shade[num_shade] = Shade {
-                path: j,
-                bsdf: world.shapes[si.shape as usize].bsdf,
-                wo: si.frame.to_local(-path.ray.d.normalize()),
-                u,
-            };
+            let wo = si.frame.to_local(-path.ray.d.normalize());
+            shade[num_shade] = Shade { path: j, bsdf, wo, u };
             num_shade += 1;
         }
+        // The diffuse blocks' random numbers (lane-wise samplers), wo.z
+        // (the diffuse BSDF reads no other part of wo) and vertices.
+        for (k, lanes) in diffuse[..num_diffuse.div_ceil(LANES)].iter_mut().enumerate() {
+            let c = (num_diffuse - LANES * k).min(LANES);
+            let mut smp = Sampler8::default();
+            let mut d = [[0.0f32; LANES]; 3];
+            for i in 0..c {
+                let path = &paths[lanes.path[i] as usize];
+                smp.set(i, &path.smp);
+                for (a, x) in path.ray.d.to_array().into_iter().enumerate() {
+                    d[a][i] = x;
+                }
+                lanes.set(i, &path.si, path.throughput);
+            }
+            let u =
+                [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
+            lanes.set_wo_z(&d);
+            lanes.u = [u[4], u[5]];
+            for i in 0..c {
+                let path = &mut paths[lanes.path[i] as usize];
+                path.smp = smp.get(i);
+                let m = LANES * k + i;
+                diffuse_p[m] = path.si.p;
+                diffuse_u1[m] = u[0][i];
+                diffuse_u2[m] = Vec2::new(u[1][i], u[2][i]);
+            }
+        }
         let shade = &shade[..num_shade];
+        let diffuse = &diffuse[..num_diffuse.div_ceil(LANES)];
 
         // Emitter sampling at the vertices with a non-delta BSDF (each
         // entry is written, and kept only if the BSDF is not delta)
@@ -320,6 +393,13 @@ fn trace_batch(
         }
         let emit_es = &mut emit_es[..num_emit];
         world.sample_emitters(&emit_p[..num_emit], &emit_u1[..num_emit], &emit_u2[..num_emit], emit_es);
+        let diffuse_es = &mut diffuse_es[..num_diffuse];
+        world.sample_emitters(
+            &diffuse_p[..num_diffuse],
+            &diffuse_u1[..num_diffuse],
+            &diffuse_u2[..num_diffuse],
+            diffuse_es,
+        );
 
         // Shadow rays toward the sampled emitter points, MIS-weighted
         let mut num_shadow = 0;
@@ -339,6 +419,19 @@ fn trace_batch(
                 shadow_rays[num_shadow] = spawn_ray(si, es.wi, es.dist);
                 shadow_values[num_shadow] = path.throughput * f * es.weight * w;
                 num_shadow += 1;
+            }
+        }
+        // The same for the constant diffuse vertices, 8 lanes at a time;
+        // every lane's entry is written, and kept if it has a shadow ray.
+        let mut lanes = ShadowLanes::default();
+        for (lanes_in, es) in diffuse.iter().zip(diffuse_es.chunks(LANES)) {
+            shadow8(lanes_in, es, &mut lanes);
+            for i in 0..es.len() {
+                shadow_paths[num_shadow] = lanes_in.path[i];
+                shadow_rays[num_shadow] = lane_ray(&lanes.o, &lanes.d, lanes.tmax[i], i).0;
+                let v = &lanes.value;
+                shadow_values[num_shadow] = Vec3::new(v[0][i], v[1][i], v[2][i]);
+                num_shadow += lanes.keep[i] as usize;
             }
         }
 
@@ -365,6 +458,32 @@ fn trace_batch(
             next[num_next] = v.path;
             next_rays[num_next] = ray;
             num_next += 1;
+        }
+        // The same for the constant diffuse vertices, 8 lanes at a time.
+        let mut lanes = SampleLanes::default();
+        for (k, lanes_in) in diffuse.iter().enumerate() {
+            sample8(lanes_in, &mut lanes);
+            for i in 0..(num_diffuse - LANES * k).min(LANES) {
+                if !lanes.sampled[i] {
+                    continue;
+                }
+                let path = &mut paths[lanes_in.path[i] as usize];
+                let t = &lanes.throughput;
+                path.throughput = Vec3::new(t[0][i], t[1][i], t[2][i]);
+                if !lanes.alive[i] {
+                    continue;
+                }
+                let (ray, d) = lane_ray(&lanes.o, &lanes.d, f32::INFINITY, i);
+                let p = &lanes_in.p;
+                path.d = d;
+                path.ray = ray;
+                path.prev_p = Vec3::new(p[0][i], p[1][i], p[2][i]);
+                path.prev_pdf = lanes.pdf[i];
+                path.prev_delta = false;
+                next[num_next] = lanes_in.path[i];
+                next_rays[num_next] = ray;
+                num_next += 1;
+            }
         }
 
         // Shadow rays
@@ -514,12 +633,19 @@ fn pass_ranges(spp: u32) -> Vec<(u32, u32)> {
 /// (after a whole pass) when `control.cancel` is set; the film's `spp`
 /// says how many samples per pixel it holds.
 pub fn render(world: &World, job: &RenderJob, control: &RenderControl) -> (Film, RenderStats) {
-    render_on(world, job, control, has_avx2())
+    render_on(world, job, control, has_avx2(), true)
 }
 
 /// [`render`] with the tile code's AVX2 copy (`avx2`, which the CPU must
-/// have) or the portable one; both give the same bits.
-fn render_on(world: &World, job: &RenderJob, control: &RenderControl, avx2: bool) -> (Film, RenderStats) {
+/// have) or the portable one, and with the 8-lane shading of constant
+/// diffuse vertices (`lanes`) or without; all give the same bits.
+fn render_on(
+    world: &World,
+    job: &RenderJob,
+    control: &RenderControl,
+    avx2: bool,
+    lanes: bool,
+) -> (Film, RenderStats) {
     let (width, height) = (job.film.width, job.film.height);
     let generator = job.camera.ray_generator(width, height);
     let tiles_x = width.div_ceil(TILE);
@@ -533,8 +659,12 @@ fn render_on(world: &World, job: &RenderJob, control: &RenderControl, avx2: bool
     // Per thread, for the whole render: `for_each_init` would build them
     // per rayon job (about twice per pass and thread), regrowing every
     // batch buffer (~0.4 MB) by reallocation and copies each time.
-    let scratch: Vec<Mutex<TileScratch>> =
-        (0..rayon::current_num_threads().max(1)).map(|_| Mutex::default()).collect();
+    let scratch: Vec<Mutex<TileScratch>> = (0..rayon::current_num_threads().max(1))
+        .map(|_| {
+            let batch = Batch { one_vertex: !lanes, ..Default::default() };
+            Mutex::new(TileScratch { batch, ..Default::default() })
+        })
+        .collect();
     let mut spp_done = 0;
     let mut last_checkpoint = Instant::now();
     for (s0, s1) in pass_ranges(job.spp) {
@@ -707,6 +837,8 @@ struct TileScratch {
     results: Vec<SampleResult>,
     positions: Vec<Vec2>,
     block_index: Vec<u32>,
+    /// The tile's pixels in block order.
+    block_pixels: Vec<[u32; 2]>,
 }
 
 /// [`render_tile`], compiled for AVX2 when `avx2` (from
@@ -761,17 +893,19 @@ fn render_tile(
 ) {
     let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
     let per_batch = (MAX_BATCH / pixels.max(1)).max(1);
-    let TileScratch { batch, results, positions, block_index } = scratch;
+    let TileScratch { batch, results, positions, block_index, block_pixels } = scratch;
     // Pixel (row-major in the tile) → its place in block order.
     let tw = acc.px1 - acc.px0;
     block_index.clear();
     block_index.resize(pixels as usize, 0);
+    block_pixels.clear();
     let mut next = 0;
     for by in (acc.py0..acc.py1).step_by(BLOCK as usize) {
         for bx in (acc.px0..acc.px1).step_by(BLOCK as usize) {
             for py in by..(by + BLOCK).min(acc.py1) {
                 for px in bx..(bx + BLOCK).min(acc.px1) {
                     block_index[((py - acc.py0) * tw + (px - acc.px0)) as usize] = next;
+                    block_pixels.push([px, py]);
                     next += 1;
                 }
             }
@@ -784,31 +918,38 @@ fn render_tile(
         batch.paths.clear();
         batch.rays.clear();
         positions.clear();
+        // 8 pixels at a time: samplers and camera rays lane-wise.
+        let origin = generator.origin();
         for s in b0..b1 {
-            for by in (acc.py0..acc.py1).step_by(BLOCK as usize) {
-                for bx in (acc.px0..acc.px1).step_by(BLOCK as usize) {
-                    for py in by..(by + BLOCK).min(acc.py1) {
-                        for px in bx..(bx + BLOCK).min(acc.px1) {
-                            let mut smp = Sampler::new(job.seed, px, py, s);
-                            let pos = Vec2::new(px as f32, py as f32) + smp.next_2d();
-                            let ray = generator.generate(pos);
-                            batch.rays.push(ray);
-                            batch.paths.push(Path {
-                                smp,
-                                ray,
-                                d: ray.d,
-                                l: Vec3::ZERO,
-                                throughput: Vec3::ONE,
-                                eta: 1.0,
-                                depth: 0,
-                                prev_p: Vec3::ZERO,
-                                prev_pdf: 0.0,
-                                prev_delta: false,
-                                si: NO_INTERACTION,
-                            });
-                            positions.push(pos);
-                        }
-                    }
+            for chunk in block_pixels.chunks(8) {
+                let (mut x, mut y) = ([0u32; 8], [0u32; 8]);
+                for (i, &[px, py]) in chunk.iter().enumerate() {
+                    (x[i], y[i]) = (px, py);
+                }
+                let mut smp = Sampler8::new(job.seed, &x, &y, s);
+                let u = [smp.next_1d(), smp.next_1d()];
+                let pos: [[f32; 8]; 2] = [
+                    std::array::from_fn(|i| x[i] as f32 + u[0][i]),
+                    std::array::from_fn(|i| y[i] as f32 + u[1][i]),
+                ];
+                let (d, tmin, tmax) = generator.generate8(&pos);
+                for i in 0..chunk.len() {
+                    let ray = Ray::new(origin, Vec3::new(d[0][i], d[1][i], d[2][i]), tmin[i], tmax[i]);
+                    batch.rays.push(ray);
+                    batch.paths.push(Path {
+                        smp: smp.get(i),
+                        ray,
+                        d: ray.d,
+                        l: Vec3::ZERO,
+                        throughput: Vec3::ONE,
+                        eta: 1.0,
+                        depth: 0,
+                        prev_p: Vec3::ZERO,
+                        prev_pdf: 0.0,
+                        prev_delta: false,
+                        si: NO_INTERACTION,
+                    });
+                    positions.push(Vec2::new(pos[0][i], pos[1][i]));
                 }
             }
         }
@@ -879,7 +1020,8 @@ mod tests {
 
     /// The AVX2 copy of the tile code and the portable one give the same
     /// bits (every BSDF of the materials scene, the Cornell box's lights),
-    /// radiance and AOVs alike.
+    /// radiance and AOVs alike, with and without the 8-lane shading of
+    /// constant diffuse vertices.
     #[test]
     fn avx2_copy_matches_portable_code() {
         if !has_avx2() {
@@ -899,9 +1041,12 @@ mod tests {
                 seed: scene.sampler.seed,
                 aovs: Aovs { albedo: true, normal: true, depth: true, variance: true },
             };
-            let portable = render_on(&world, &job, &RenderControl::none(), false);
-            let avx2 = render_on(&world, &job, &RenderControl::none(), true);
+            let portable = render_on(&world, &job, &RenderControl::none(), false, true);
+            let avx2 = render_on(&world, &job, &RenderControl::none(), true, true);
+            let one_vertex = render_on(&world, &job, &RenderControl::none(), true, false);
+            let one_vertex_portable = render_on(&world, &job, &RenderControl::none(), false, false);
             assert_eq!(portable.1, avx2.1, "{name}: stats");
+            assert_eq!(one_vertex.1, avx2.1, "{name}: stats");
             let bits = |f: &Film| {
                 let mut v: Vec<u32> = f.rgb.iter().flat_map(|c| c.to_array()).map(f32::to_bits).collect();
                 v.extend(f.alpha.iter().map(|a| a.to_bits()));
@@ -910,6 +1055,8 @@ mod tests {
             };
             assert_eq!(portable.0.width, 24, "{name}: the defines reached the film");
             assert!(bits(&portable.0) == bits(&avx2.0), "{name}: the AVX2 tile code changed the image");
+            assert!(bits(&one_vertex.0) == bits(&avx2.0), "{name}: the 8-lane shading changed the image");
+            assert!(bits(&one_vertex_portable.0) == bits(&portable.0), "{name}: the portable 8-lane shading");
         }
     }
 }
