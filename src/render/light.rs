@@ -80,6 +80,11 @@ impl Distribution1d {
         self.len() == 0
     }
 
+    /// The cumulative distribution: `len() + 1` entries from 0 to 1.
+    pub fn cdf(&self) -> &[f32] {
+        &self.cdf
+    }
+
     /// Sum of the weights given.
     pub fn total(&self) -> f32 {
         self.total

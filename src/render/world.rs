@@ -342,6 +342,26 @@ struct MeshLight {
     /// 1 / area.
     pdf_area: f32,
     radiance: Vec3,
+    /// For a light of at most 8 triangles on an AVX2 CPU: the tables of
+    /// [`MeshLight::sample8_avx2`] (the triangle pick and corner gathers as
+    /// lane permutes); `None` takes the portable [`MeshLight::sample8`].
+    #[cfg(target_arch = "x86_64")]
+    small: Option<SmallLightTables>,
+}
+
+/// A light of at most 8 triangles as AVX2 permute tables: row `a` of
+/// `corners` holds float `a` of [`MeshLight::corners`] for triangles 0..8,
+/// `cdf_lo[t]` / `cdf_hi[t]` the cdf entries `t` and `t + 1` of its area
+/// distribution (its counting search, `cdf` of at most 9 entries, ends at
+/// `num_cdf`).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Debug)]
+struct SmallLightTables {
+    corners: [[f32; 8]; 12],
+    cdf: [f32; 9],
+    cdf_lo: [f32; 8],
+    cdf_hi: [f32; 8],
+    num_triangles: usize,
 }
 
 impl MeshLight {
@@ -365,7 +385,7 @@ impl MeshLight {
             return None;
         }
         let flip = if shape.flip_normals { -1.0 } else { 1.0 };
-        Some(MeshLight {
+        let mut light = MeshLight {
             corners: (0..indices.len())
                 .map(|t| {
                     // The emitting side, as `sample_shape_point`.
@@ -383,7 +403,40 @@ impl MeshLight {
             area_distribution: area_distribution.clone(),
             pdf_area: 1.0 / shape.area,
             radiance: *radiance,
-        })
+            #[cfg(target_arch = "x86_64")]
+            small: None,
+        };
+        #[cfg(target_arch = "x86_64")]
+        {
+            light.small = light.small_tables().filter(|_| crate::accel::traverse::has_avx2());
+        }
+        Some(light)
+    }
+
+    /// [`SmallLightTables`] for a light of at most 8 triangles.
+    #[cfg(target_arch = "x86_64")]
+    fn small_tables(&self) -> Option<SmallLightTables> {
+        let n = self.corners.len();
+        let cdf = self.area_distribution.cdf();
+        if n > 8 || cdf.len() != n + 1 {
+            return None;
+        }
+        let mut tables = SmallLightTables {
+            corners: [[0.0; 8]; 12],
+            cdf: [f32::INFINITY; 9],
+            cdf_lo: [0.0; 8],
+            cdf_hi: [0.0; 8],
+            num_triangles: n,
+        };
+        for (t, tri) in self.corners.iter().enumerate() {
+            for (a, row) in tables.corners.iter_mut().enumerate() {
+                row[t] = tri[a];
+            }
+            tables.cdf_lo[t] = cdf[t];
+            tables.cdf_hi[t] = cdf[t + 1];
+        }
+        tables.cdf[..n + 1].copy_from_slice(cdf);
+        Some(tables)
     }
 
     /// An emitter point for shading point `p` and random numbers `u`,
@@ -470,6 +523,135 @@ impl MeshLight {
                 delta: false,
             });
         }
+    }
+}
+
+/// [`MeshLight::sample8`] with AVX2, for a light with [`SmallLightTables`]:
+/// the same operations per lane in 8-wide registers (so the same bits; no
+/// FMA contraction), the counting search of [`Distribution1d::sample`] as
+/// lane compares, and the triangle's cdf entries and corners picked by
+/// lane permutes instead of scalar gathers.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn sample8_avx2(
+    light: &MeshLight,
+    tables: &SmallLightTables,
+    p: &[Vec3; 8],
+    u: &[Vec2; 8],
+    out: &mut [Option<EmitterSample>],
+) {
+    use std::arch::x86_64::*;
+    // Lanes of u.x, u.y and p (loads of the inputs, deinterleaved in place)
+    let (mut ux, mut uy) = ([0.0f32; 8], [0.0f32; 8]);
+    let mut px = [[0.0f32; 8]; 3];
+    for i in 0..8 {
+        ux[i] = u[i].x;
+        uy[i] = u[i].y;
+        px[0][i] = p[i].x;
+        px[1][i] = p[i].y;
+        px[2][i] = p[i].z;
+    }
+    // SAFETY: 8 floats in bounds.
+    let ld = |a: &[f32; 8]| unsafe { _mm256_loadu_ps(a.as_ptr()) };
+    let (ux, uy) = (ld(&ux), ld(&uy));
+    let zero = _mm256_setzero_ps();
+
+    // Triangle choice: `Distribution1d::sample`'s count of cdf entries <= u
+    let mut below = _mm256_setzero_si256();
+    for &c in &tables.cdf[..tables.num_triangles + 1] {
+        // The compare's all-ones lanes are -1: subtracting counts them.
+        let le = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_set1_ps(c), ux));
+        below = _mm256_sub_epi32(below, le);
+    }
+    let t = _mm256_min_epi32(
+        _mm256_max_epi32(_mm256_sub_epi32(below, _mm256_set1_epi32(1)), _mm256_setzero_si256()),
+        _mm256_set1_epi32(tables.num_triangles as i32 - 1),
+    );
+    let cdf_t = _mm256_permutevar8x32_ps(ld(&tables.cdf_lo), t);
+    let w = _mm256_sub_ps(_mm256_permutevar8x32_ps(ld(&tables.cdf_hi), t), cdf_t);
+    // ((u - cdf[t]) / w).clamp(0, 1 - eps) if w > 0, else 0: `max(0, x)`
+    // and `min(hi, x)` keep x on NaN and on equality, as `clamp`.
+    let r = _mm256_div_ps(_mm256_sub_ps(ux, cdf_t), w);
+    let r = _mm256_min_ps(_mm256_set1_ps(1.0 - f32::EPSILON), _mm256_max_ps(zero, r));
+    let r = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(w, zero), r);
+    let c: [__m256; 12] = std::array::from_fn(|a| _mm256_permutevar8x32_ps(ld(&tables.corners[a]), t));
+
+    // The point, direction and pdf
+    let one = _mm256_set1_ps(1.0);
+    let su = _mm256_sqrt_ps(r);
+    let (b1, b2) = (_mm256_sub_ps(one, su), _mm256_mul_ps(uy, su));
+    let b0 = _mm256_sub_ps(_mm256_sub_ps(one, b1), b2);
+    let v: [__m256; 3] = std::array::from_fn(|a| {
+        let q = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(c[a], b0), _mm256_mul_ps(c[3 + a], b1)),
+            _mm256_mul_ps(c[6 + a], b2),
+        );
+        _mm256_sub_ps(q, ld(&px[a]))
+    });
+    let d2 = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(v[0], v[0]), _mm256_mul_ps(v[1], v[1])),
+        _mm256_mul_ps(v[2], v[2]),
+    );
+    let d = _mm256_sqrt_ps(d2);
+    let wi: [__m256; 3] = std::array::from_fn(|a| _mm256_div_ps(v[a], d));
+    let dot = _mm256_add_ps(
+        _mm256_add_ps(_mm256_mul_ps(c[9], wi[0]), _mm256_mul_ps(c[10], wi[1])),
+        _mm256_mul_ps(c[11], wi[2]),
+    );
+    let cos = _mm256_xor_ps(dot, _mm256_set1_ps(-0.0));
+    let pdf = _mm256_div_ps(_mm256_mul_ps(d2, _mm256_set1_ps(light.pdf_area)), cos);
+
+    // The weight and the tests of `sample` and `finish_emitter_sample`:
+    // cos > 0, d2 != 0, pdf > 0 (not NaN), every weight finite
+    let radiance = light.radiance.to_array();
+    let weight: [__m256; 3] = std::array::from_fn(|k| _mm256_div_ps(_mm256_set1_ps(radiance[k]), pdf));
+    let abs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
+    let inf = _mm256_set1_ps(f32::INFINITY);
+    let mut ok =
+        _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(cos, zero), _mm256_cmp_ps::<_CMP_NEQ_OQ>(d2, zero));
+    ok = _mm256_and_ps(ok, _mm256_cmp_ps::<_CMP_GT_OQ>(pdf, zero));
+    for w in &weight {
+        ok = _mm256_and_ps(ok, _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(*w, abs), inf));
+    }
+    let ok = _mm256_movemask_ps(ok) as u32;
+
+    // Lane outputs: an 8×8 transpose turns the 8 fields (wi, dist, pdf,
+    // weight) across lanes into one row of fields per lane
+    let r = [wi[0], wi[1], wi[2], d, pdf, weight[0], weight[1], weight[2]];
+    let t: [__m256; 8] = std::array::from_fn(|k| {
+        let (a, b) = (r[k & !1], r[k | 1]);
+        if k & 1 == 0 { _mm256_unpacklo_ps(a, b) } else { _mm256_unpackhi_ps(a, b) }
+    });
+    let s = [
+        _mm256_shuffle_ps::<0x44>(t[0], t[2]),
+        _mm256_shuffle_ps::<0xee>(t[0], t[2]),
+        _mm256_shuffle_ps::<0x44>(t[1], t[3]),
+        _mm256_shuffle_ps::<0xee>(t[1], t[3]),
+        _mm256_shuffle_ps::<0x44>(t[4], t[6]),
+        _mm256_shuffle_ps::<0xee>(t[4], t[6]),
+        _mm256_shuffle_ps::<0x44>(t[5], t[7]),
+        _mm256_shuffle_ps::<0xee>(t[5], t[7]),
+    ];
+    for (i, o) in out.iter_mut().enumerate().take(8) {
+        let row = if i < 4 {
+            _mm256_permute2f128_ps::<0x20>(s[i], s[i + 4])
+        } else {
+            _mm256_permute2f128_ps::<0x31>(s[i - 4], s[i])
+        };
+        let mut f = [0.0f32; 8];
+        // SAFETY: 8 floats in bounds.
+        unsafe { _mm256_storeu_ps(f.as_mut_ptr(), row) };
+        *o = (ok >> i & 1 != 0).then_some(EmitterSample {
+            wi: Vec3::new(f[0], f[1], f[2]),
+            dist: f[3],
+            pdf: f[4],
+            weight: Vec3::new(f[5], f[6], f[7]),
+            delta: false,
+        });
     }
 }
 
@@ -925,6 +1107,12 @@ impl World {
             let n = o.len();
             pc[..n].copy_from_slice(&p[8 * k..8 * k + n]);
             uc[..n].copy_from_slice(&u2[8 * k..8 * k + n]);
+            #[cfg(target_arch = "x86_64")]
+            if let Some(tables) = &light.small {
+                // SAFETY: `small` is only built on a CPU with AVX2.
+                unsafe { sample8_avx2(light, tables, &pc, &uc, o) };
+                continue;
+            }
             light.sample8(&pc, &uc, o);
         }
     }
