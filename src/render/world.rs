@@ -1374,6 +1374,67 @@ mod tests {
         assert!(checked > n / 50, "{checked}");
     }
 
+    /// The 8-lane emitter sampling ([`MeshLight::sample8_avx2`] for lights
+    /// of at most 8 triangles, [`MeshLight::sample8`] otherwise) gives the
+    /// bits of [`World::sample_emitter`] at every point: random and edge
+    /// random numbers (0, the cdf's bin edges, 1 − ε), points behind the
+    /// light (`None`), flipped normals, partial batches.
+    #[test]
+    fn emitter_batches_match_the_one_point_path() {
+        let lights = [
+            "<shape type=\"rectangle\">",
+            "<shape type=\"rectangle\"><boolean name=\"flip_normals\" value=\"true\"/>",
+            "<shape type=\"cube\">",
+        ];
+        for (k, light) in lights.iter().enumerate() {
+            let xml = format!(
+                "<scene version=\"3.0.0\">{light}<transform name=\"to_world\"><scale x=\"0.3\" y=\"0.7\" z=\"0.5\"/>\
+                 <rotate x=\"1\" angle=\"70\"/><translate y=\"1.5\"/></transform>\
+                 <emitter type=\"area\"><rgb name=\"radiance\" value=\"17, 12, 4\"/></emitter></shape>\
+                 <shape type=\"sphere\"><float name=\"radius\" value=\"0.2\"/></shape></scene>"
+            );
+            let scene =
+                crate::scene::parse_scene(&xml, std::path::Path::new("test.xml"), &[]).expect("scene");
+            let world = World::build(&scene);
+            let light = world.mesh_lights[0].as_ref().expect("a mesh light");
+            #[cfg(target_arch = "x86_64")]
+            assert_eq!(
+                light.small.is_some(),
+                k < 2 && crate::accel::traverse::has_avx2(),
+                "light {k}: the AVX2 path for <= 8 triangles"
+            );
+            let mut edges: Vec<f32> = light.area_distribution.cdf().to_vec();
+            edges.extend([0.0, 1.0 - f32::EPSILON, 0.5f32.next_down(), 0.5f32.next_up()]);
+            edges.retain(|&u| u < 1.0);
+            let mut smp = Sampler::new(5, k as u32, 0, 0);
+            let n = 8 * 400 + 5;
+            let (mut p, mut u1, mut u2) = (Vec::new(), Vec::new(), Vec::new());
+            for i in 0..n {
+                // Points around the light, some behind it or in its plane.
+                let q = Vec3::new(2.0 * smp.next_1d() - 1.0, 3.0 * smp.next_1d(), 2.0 * smp.next_1d() - 1.0);
+                p.push(if i % 50 == 7 { Vec3::new(0.0, 1.5, 0.0) } else { q });
+                u1.push(smp.next_1d());
+                let e = |j: usize| edges[j % edges.len()];
+                u2.push(if i % 3 == 0 { Vec2::new(e(i / 3), smp.next_1d()) } else { smp.next_2d() });
+            }
+            let mut out = vec![None; n];
+            world.sample_emitters(&p, &u1, &u2, &mut out);
+            let bits = |s: &Option<EmitterSample>| {
+                s.map(|s| {
+                    let f = [s.wi.to_array(), [s.dist, s.pdf, 0.0], s.weight.to_array()].concat();
+                    (f.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), s.delta)
+                })
+            };
+            let mut none = 0;
+            for i in 0..n {
+                let one = world.sample_emitter(p[i], u1[i], u2[i]);
+                assert_eq!(bits(&out[i]), bits(&one), "light {k}, point {i}: {:?} vs {:?}", out[i], one);
+                none += one.is_none() as usize;
+            }
+            assert!(none > 0 && none < n * 3 / 4, "light {k}: {none} of {n} samples are None");
+        }
+    }
+
     /// The per-primitive shape table gives what the binary search over
     /// the shapes' starts gives, including around empty shapes.
     #[test]
