@@ -1105,15 +1105,24 @@ impl World {
         let (mut pc, mut uc) = ([Vec3::ZERO; 8], [Vec2::ZERO; 8]);
         for (k, o) in out.chunks_mut(8).enumerate() {
             let n = o.len();
-            pc[..n].copy_from_slice(&p[8 * k..8 * k + n]);
-            uc[..n].copy_from_slice(&u2[8 * k..8 * k + n]);
+            // Full batches are read in place; the last one is padded
+            // (a variable-length copy is a `memcpy` call).
+            let (pk, uk) = (&p[8 * k..8 * k + n], &u2[8 * k..8 * k + n]);
+            let (pc, uc) = match (<&[Vec3; 8]>::try_from(pk), <&[Vec2; 8]>::try_from(uk)) {
+                (Ok(pk), Ok(uk)) => (pk, uk),
+                _ => {
+                    pc[..n].copy_from_slice(pk);
+                    uc[..n].copy_from_slice(uk);
+                    (&pc, &uc)
+                }
+            };
             #[cfg(target_arch = "x86_64")]
             if let Some(tables) = &light.small {
                 // SAFETY: `small` is only built on a CPU with AVX2.
-                unsafe { sample8_avx2(light, tables, &pc, &uc, o) };
+                unsafe { sample8_avx2(light, tables, pc, uc, o) };
                 continue;
             }
-            light.sample8(&pc, &uc, o);
+            light.sample8(pc, uc, o);
         }
     }
 
