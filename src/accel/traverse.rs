@@ -162,11 +162,13 @@ struct RayPre {
     shear: RayShear,
     o: [f32; 3],
     rdir: [f32; 3],
-    /// Row of `Node8::bounds` holding the near / far plane per axis.
+    /// Row of `Node8::bounds` holding the near plane per axis (`2a` or
+    /// `2a + 1`); the far plane's is `near ^ 1`.
     near: [usize; 3],
-    far: [usize; 3],
-    /// Watertight test: axis permutation and shear.
+    /// Watertight test: axis permutation, the origin in that order, and
+    /// the shear.
     k: [usize; 3],
+    ok: [f32; 3],
     s: [f32; 3],
 }
 
@@ -178,14 +180,13 @@ impl RayPre {
         let d = ray.d.to_array();
         let mut rdir = [0.0; 3];
         let mut near = [0; 3];
-        let mut far = [0; 3];
         for a in 0..3 {
             rdir[a] = finite_rcp(d[a]);
-            let neg = rdir[a] < 0.0;
-            near[a] = 2 * a + neg as usize;
-            far[a] = 2 * a + 1 - neg as usize;
+            near[a] = 2 * a + (rdir[a] < 0.0) as usize;
         }
-        RayPre { ray: *ray, shear, o: ray.o.to_array(), rdir, near, far, k, s }
+        let o = ray.o.to_array();
+        let ok = [o[k[0]], o[k[1]], o[k[2]]];
+        RayPre { ray: *ray, shear, o, rdir, near, k, ok, s }
     }
 }
 
@@ -739,29 +740,47 @@ impl WideBvh {
                 let mut mask = test(node, r, best.t, &mut tn);
                 if mask != 0 {
                     self.prefetch_leaves(node, mask);
-                    let first = mask.trailing_zeros() as usize;
+                    // One child: entered, no stack traffic.
+                    let i0 = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     if mask == 0 {
-                        cur = node.child[first];
+                        cur = node.child[i0];
                         continue;
                     }
-                    // Two or more children: sorted by entry distance into
-                    // place on the stack (far-to-near), then the nearest is
-                    // popped and entered. The keys are made for all eight
-                    // lanes at once (SIMD) and each is stored whole: written
-                    // as two 32-bit halves, the sort's 64-bit reloads of
-                    // them missed store forwarding (single camera rays ran
-                    // 17% slower on B with the same instruction count).
+                    // Two: the farther pushed, the nearer entered (keys
+                    // compare as `(tnear, child)`, so the order is that of
+                    // the sort below).
+                    let key = |i: usize| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64;
+                    let i1 = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    debug_assert!(sp + 1 + (mask.count_ones() as usize) < stack.len());
+                    if mask == 0 {
+                        let (k0, k1) = (key(i0), key(i1));
+                        let (near, far) = if k0 < k1 { (k0, k1) } else { (k1, k0) };
+                        // SAFETY: `stack_need` bounds the depth (7 per level).
+                        unsafe { stack.get_unchecked_mut(sp).write(far) };
+                        sp += 1;
+                        cur = near as u32;
+                        continue;
+                    }
+                    // Three or more: sorted by entry distance into place on
+                    // the stack (far-to-near), then the nearest is popped and
+                    // entered. The keys are made for all eight lanes at once
+                    // (SIMD) and each is stored whole: written as two 32-bit
+                    // halves (as LLVM did with `key` here), the sort's
+                    // 64-bit reloads of them missed store forwarding (single
+                    // camera rays ran 17% slower on B with the same
+                    // instruction count).
                     let keys: [u64; 8] = std::array::from_fn(|i| {
                         ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
                     });
                     let base = sp;
-                    debug_assert!(sp + (mask.count_ones() as usize) < stack.len());
                     // SAFETY: `stack_need` bounds the depth (7 per level, and
                     // the one entered); entries `base..sp` were written here.
                     unsafe {
-                        stack.get_unchecked_mut(sp).write(keys[first]);
+                        stack.get_unchecked_mut(sp).write(keys[i0]);
                         sp += 1;
+                        insert_sorted(stack, base, &mut sp, keys[i1]);
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
@@ -1613,9 +1632,9 @@ unsafe fn test_node_avx2(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8])
         let nx = slab!(r.near[0], 0);
         let ny = slab!(r.near[1], 1);
         let nz = slab!(r.near[2], 2);
-        let fx = slab!(r.far[0], 0);
-        let fy = slab!(r.far[1], 1);
-        let fz = slab!(r.far[2], 2);
+        let fx = slab!(r.near[0] ^ 1, 0);
+        let fy = slab!(r.near[1] ^ 1, 1);
+        let fz = slab!(r.near[2] ^ 1, 2);
         let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, _mm256_set1_ps(r.ray.tmin)));
         let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, _mm256_set1_ps(tmax)));
         let t1 = _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR));
@@ -1633,7 +1652,7 @@ fn test_node_portable(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) ->
         let mut t1 = tmax;
         for a in 0..3 {
             let tn = (n.bounds[r.near[a]][i] - r.o[a]) * r.rdir[a];
-            let tf = (n.bounds[r.far[a]][i] - r.o[a]) * r.rdir[a];
+            let tf = (n.bounds[r.near[a] ^ 1][i] - r.o[a]) * r.rdir[a];
             t0 = if tn > t0 { tn } else { t0 };
             t1 = if tf < t1 { tf } else { t1 };
         }
@@ -1659,7 +1678,7 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
         unsafe {
             let [kx, ky, kz] = r.k;
             let ld = |v: usize, a: usize| _mm_load_ps(b.p[v][a].as_ptr());
-            let (ox, oy, oz) = (_mm_set1_ps(r.o[kx]), _mm_set1_ps(r.o[ky]), _mm_set1_ps(r.o[kz]));
+            let (ox, oy, oz) = (_mm_set1_ps(r.ok[0]), _mm_set1_ps(r.ok[1]), _mm_set1_ps(r.ok[2]));
             let (sx, sy, sz) = (_mm_set1_ps(r.s[0]), _mm_set1_ps(r.s[1]), _mm_set1_ps(r.s[2]));
             let vert = |v: usize| {
                 let x = _mm_sub_ps(ld(v, kx), ox);
