@@ -763,6 +763,10 @@ impl WideBvh {
                         cur = near as u32;
                         continue;
                     }
+                    // (Measured and dropped: this block and the packet
+                    // traversal's as one `#[inline(always)]` helper, keys by
+                    // closure: single rays +2.8% instructions on B bounce,
+                    // +3.0% camera, +1.3% K camera; packets -1% on B.)
                     // Three or more: sorted by entry distance into place on
                     // the stack (far-to-near), then the nearest is popped and
                     // entered. The keys are made for all eight lanes at once
