@@ -165,10 +165,8 @@ struct RayPre {
     /// Row of `Node8::bounds` holding the near plane per axis (`2a` or
     /// `2a + 1`); the far plane's is `near ^ 1`.
     near: [usize; 3],
-    /// Watertight test: axis permutation, the origin in that order, and
-    /// the shear.
+    /// Watertight test: axis permutation and shear.
     k: [usize; 3],
-    ok: [f32; 3],
     s: [f32; 3],
 }
 
@@ -184,9 +182,7 @@ impl RayPre {
             rdir[a] = finite_rcp(d[a]);
             near[a] = 2 * a + (rdir[a] < 0.0) as usize;
         }
-        let o = ray.o.to_array();
-        let ok = [o[k[0]], o[k[1]], o[k[2]]];
-        RayPre { ray: *ray, shear, o, rdir, near, k, ok, s }
+        RayPre { ray: *ray, shear, o: ray.o.to_array(), rdir, near, k, s }
     }
 }
 
@@ -1682,7 +1678,7 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
         unsafe {
             let [kx, ky, kz] = r.k;
             let ld = |v: usize, a: usize| _mm_load_ps(b.p[v][a].as_ptr());
-            let (ox, oy, oz) = (_mm_set1_ps(r.ok[0]), _mm_set1_ps(r.ok[1]), _mm_set1_ps(r.ok[2]));
+            let (ox, oy, oz) = (_mm_set1_ps(r.o[kx]), _mm_set1_ps(r.o[ky]), _mm_set1_ps(r.o[kz]));
             let (sx, sy, sz) = (_mm_set1_ps(r.s[0]), _mm_set1_ps(r.s[1]), _mm_set1_ps(r.s[2]));
             let vert = |v: usize| {
                 let x = _mm_sub_ps(ld(v, kx), ox);
