@@ -156,7 +156,12 @@ unsafe fn insert_sorted(stack: &mut [MaybeUninit<u64>], base: usize, sp: &mut us
     *sp += 1;
 }
 
-/// Per-ray data for the kernel.
+/// Per-ray data for the kernel. The watertight axes and shear are read from
+/// `shear`, not kept a second time here (callgrind, Cornell box 32x32 16 spp:
+/// 97.02 -> 96.90 M instructions, shadow rays -5 per ray). Measured and
+/// dropped: `RayShear::new` picking `d[kx]`, `d[ky]`, `d[kz]` by selects on
+/// the comparison bits instead of the store-then-indexed-load: LLVM made
+/// branches, +16 instructions per closest-hit ray, 97.02 -> 98.23 M.
 struct RayPre {
     ray: Ray,
     shear: RayShear,
@@ -165,16 +170,12 @@ struct RayPre {
     /// Row of `Node8::bounds` holding the near plane per axis (`2a` or
     /// `2a + 1`); the far plane's is `near ^ 1`.
     near: [usize; 3],
-    /// Watertight test: axis permutation and shear.
-    k: [usize; 3],
-    s: [f32; 3],
 }
 
 impl RayPre {
     #[inline(always)]
     fn new(ray: &Ray) -> RayPre {
         let shear = RayShear::new(ray);
-        let (k, s) = shear.axes();
         let d = ray.d.to_array();
         let mut rdir = [0.0; 3];
         let mut near = [0; 3];
@@ -182,7 +183,7 @@ impl RayPre {
             rdir[a] = finite_rcp(d[a]);
             near[a] = 2 * a + (rdir[a] < 0.0) as usize;
         }
-        RayPre { ray: *ray, shear, o: ray.o.to_array(), rdir, near, k, s }
+        RayPre { ray: *ray, shear, o: ray.o.to_array(), rdir, near }
     }
 }
 
@@ -1676,10 +1677,10 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
         use std::arch::x86_64::*;
         // SAFETY: SSE2 is part of x86_64; `Tri4` rows are 16-byte aligned.
         unsafe {
-            let [kx, ky, kz] = r.k;
+            let ([kx, ky, kz], s) = r.shear.axes();
             let ld = |v: usize, a: usize| _mm_load_ps(b.p[v][a].as_ptr());
             let (ox, oy, oz) = (_mm_set1_ps(r.o[kx]), _mm_set1_ps(r.o[ky]), _mm_set1_ps(r.o[kz]));
-            let (sx, sy, sz) = (_mm_set1_ps(r.s[0]), _mm_set1_ps(r.s[1]), _mm_set1_ps(r.s[2]));
+            let (sx, sy, sz) = (_mm_set1_ps(s[0]), _mm_set1_ps(s[1]), _mm_set1_ps(s[2]));
             let vert = |v: usize| {
                 let x = _mm_sub_ps(ld(v, kx), ox);
                 let y = _mm_sub_ps(ld(v, ky), oy);

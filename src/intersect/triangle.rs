@@ -30,6 +30,7 @@ impl RayShear {
 
     /// The axis permutation `[kx, ky, kz]` and the shear `[sx, sy, sz]`, for
     /// SIMD versions of [`intersect_triangle`] that must round identically.
+    #[inline(always)]
     pub fn axes(&self) -> ([usize; 3], [f32; 3]) {
         ([self.kx, self.ky, self.kz], [self.sx, self.sy, self.sz])
     }
