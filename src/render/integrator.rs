@@ -27,7 +27,6 @@ use crate::render::sampler::{Sampler, Sampler8};
 use crate::render::texture::Texture;
 use crate::render::world::{EmitterSample, SurfaceInteraction, World};
 
-#[path = "diffuse_lanes.rs"]
 mod diffuse_lanes;
 use diffuse_lanes::{DiffuseLanes, LANES, SampleLanes, ShadowLanes, lane_ray, sample8, shadow8};
 
