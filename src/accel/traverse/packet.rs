@@ -54,8 +54,15 @@ impl<'a> Packet<'a> {
     /// the last ray repeat ray 0 (so the bounds need no masks), with
     /// `tmin = inf`. `avx2`: the CPU has AVX2 ([`WideBvh`]'s cached flag). The per-lane loops are branch-free, so they compile to
     /// SIMD ([`Packet::new_avx512`]: 16 lanes at once).
-    #[inline(always)]
+    #[cfg(test)]
     fn new(rays: &'a [Ray], avx2: bool) -> Option<Packet<'a>> {
+        Self::build(rays, avx2, false)
+    }
+
+    /// [`Packet::new`]; with `any_signs` never `None`, for kernels that use
+    /// only the per-ray rows (the interval bounds are then meaningless).
+    #[inline(always)]
+    fn build(rays: &'a [Ray], avx2: bool, any_signs: bool) -> Option<Packet<'a>> {
         debug_assert!(!rays.is_empty() && rays.len() <= PACKET);
         let n = rays.len();
         let mut o = [[0.0; PACKET]; 3];
@@ -73,7 +80,7 @@ impl<'a> Packet<'a> {
             // One sign per axis, or no packet (the rows chosen by `RayPre`);
             // the reciprocals are never zero, so the extremes tell.
             let neg = rhi[a] < 0.0;
-            if neg != (rlo[a] < 0.0) {
+            if neg != (rlo[a] < 0.0) && !any_signs {
                 return None;
             }
             near[a] = 2 * a + neg as usize;
@@ -90,20 +97,26 @@ impl<'a> Packet<'a> {
     /// [`Packet::new`] compiled for AVX-512.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2,avx512f")]
-    fn new_avx512(rays: &'a [Ray]) -> Option<Packet<'a>> {
-        Self::new(rays, true)
+    fn new_avx512(rays: &'a [Ray], any_signs: bool) -> Option<Packet<'a>> {
+        Self::build(rays, true, any_signs)
     }
 
     /// [`Packet::new`], with AVX-512 code if `avx512` (which implies `avx2`).
     #[inline(always)]
     fn make(rays: &'a [Ray], avx2: bool, avx512: bool) -> Option<Packet<'a>> {
+        Self::make_with(rays, avx2, avx512, false)
+    }
+
+    /// [`Packet::make`], with `any_signs` as in [`Packet::build`].
+    #[inline(always)]
+    fn make_with(rays: &'a [Ray], avx2: bool, avx512: bool, any_signs: bool) -> Option<Packet<'a>> {
         #[cfg(target_arch = "x86_64")]
         if avx512 {
             // SAFETY: the caller checked the CPU.
-            return unsafe { Self::new_avx512(rays) };
+            return unsafe { Self::new_avx512(rays, any_signs) };
         }
         let _ = avx512;
-        Self::new(rays, avx2)
+        Self::build(rays, avx2, any_signs)
     }
 
     /// The rays of the packet entering child box `lane` of `node` within
@@ -302,6 +315,25 @@ impl Packet<'_> {
         Some(PacketShear { k, s })
     }
 }
+
+impl PacketShear {
+    /// The shears of every lane of `p` for the axes `k` (lanes whose own
+    /// permutation differs get values that the caller must mask out).
+    #[inline(always)]
+    fn for_axes(p: &Packet, k: [usize; 3]) -> PacketShear {
+        let [kx, ky, kz] = k;
+        let (dx, dy, dz) = (&p.d[kx], &p.d[ky], &p.d[kz]);
+        let mut s = [[0.0; PACKET]; 3];
+        for j in 0..PACKET {
+            s[0][j] = dx[j] / dz[j];
+            s[1][j] = dy[j] / dz[j];
+            s[2][j] = 1.0 / dz[j];
+        }
+        PacketShear { k, s }
+    }
+}
+
+mod hybrid;
 
 impl WideBvh {
     /// The triangle-only `leaf` against the packet rays in `rays`, 16 rays

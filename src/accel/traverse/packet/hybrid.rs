@@ -1,0 +1,396 @@
+//! Per-ray packet traversal for occlusion (the shape of Embree's hybrid
+//! `BVHNIntersectorKHybrid`): at every node each child box is tested against
+//! every live ray of the packet, with the ray's own origin, reciprocal
+//! direction, `tmin` and `tmax` (16 lanes per child box on AVX-512), so rays
+//! of any direction signs share a packet and diverging rays cost no false
+//! entries. A child is entered if any live ray hits its box; it is pushed
+//! with the mask of those rays, and rays that have since been found occluded
+//! are dropped from it when it is popped. Leaves test only the rays of the
+//! mask: 16 lanes per triangle ([`WideBvh::leaf16`]) for the rays that share
+//! a watertight-test axis permutation, the rest one by one.
+
+use super::*;
+
+/// A packet's per-ray rows for the node test, with each ray's `tmax` and
+/// per axis the lanes whose direction is negative (bit `j`: ray `j`).
+struct Lanes<'p, 'a> {
+    p: &'p Packet<'a>,
+    tmax: [f32; PACKET],
+    neg: [u32; 3],
+}
+
+/// The children of `n` whose box the live rays (`live`, bit per ray) enter
+/// within their own `[tmin, tmax]`: bit `i` of the result if any does, and
+/// the rays in `hits[i]`. The single-ray test's operations per ray (near
+/// and far plane picked by the ray's direction signs, the same `max`/`min`
+/// and the same far-plane margin), so each ray gets the single-ray mask.
+#[allow(clippy::needless_range_loop)] // lane loops
+#[inline(always)]
+fn node_test_portable(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -> u32 {
+    let p = l.p;
+    let mut any = 0;
+    for i in 0..8 {
+        let mut m = 0;
+        for j in Bits(live) {
+            let mut t0 = p.tmin[j];
+            let mut t1 = l.tmax[j];
+            for a in 0..3 {
+                let neg = (l.neg[a] >> j) & 1;
+                let (bn, bf) = (n.bounds[2 * a + neg as usize][i], n.bounds[2 * a + 1 - neg as usize][i]);
+                let tn = (bn - p.o[a][j]) * p.rdir[a][j];
+                let tf = (bf - p.o[a][j]) * p.rdir[a][j];
+                t0 = if tn > t0 { tn } else { t0 };
+                t1 = if tf < t1 { tf } else { t1 };
+            }
+            m |= ((t0 <= t1 * ROBUST_FAR) as u32) << j;
+        }
+        hits[i] = m;
+        any |= ((m != 0) as u32) << i;
+    }
+    any
+}
+
+/// [`node_test_portable`] with 16 rays per child box in AVX-512 lanes.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn node_test_avx512(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -> u32 {
+    use std::arch::x86_64::*;
+    let p = l.p;
+    // SAFETY: every row is 16 floats; AVX-512F is enabled.
+    unsafe {
+        let ld = |a: &[f32; PACKET]| _mm512_loadu_ps(a.as_ptr());
+        let (o, r) =
+            ([ld(&p.o[0]), ld(&p.o[1]), ld(&p.o[2])], [ld(&p.rdir[0]), ld(&p.rdir[1]), ld(&p.rdir[2])]);
+        let (tmin, tmax) = (ld(&p.tmin), ld(&l.tmax));
+        let far = _mm512_set1_ps(ROBUST_FAR);
+        let mut any = 0;
+        for i in 0..8 {
+            // Empty child lanes (inverted boxes) are missed by every ray.
+            if n.bounds[0][i] > n.bounds[1][i] {
+                hits[i] = 0;
+                continue;
+            }
+            let slab = |a: usize| {
+                let lo = _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(n.bounds[2 * a][i]), o[a]), r[a]);
+                let hi = _mm512_mul_ps(_mm512_sub_ps(_mm512_set1_ps(n.bounds[2 * a + 1][i]), o[a]), r[a]);
+                let k = l.neg[a] as __mmask16;
+                (_mm512_mask_blend_ps(k, lo, hi), _mm512_mask_blend_ps(k, hi, lo))
+            };
+            let (nx, fx) = slab(0);
+            let (ny, fy) = slab(1);
+            let (nz, fz) = slab(2);
+            let t0 = _mm512_max_ps(_mm512_max_ps(nx, ny), _mm512_max_ps(nz, tmin));
+            let t1 = _mm512_min_ps(_mm512_min_ps(fx, fy), _mm512_min_ps(fz, tmax));
+            let m =
+                _mm512_mask_cmp_ps_mask::<_CMP_LE_OQ>(live as __mmask16, t0, _mm512_mul_ps(t1, far)) as u32;
+            hits[i] = m;
+            any |= ((m != 0) as u32) << i;
+        }
+        any
+    }
+}
+
+/// Packets entering an inner node with at most this many live rays trace
+/// them one by one through its subtree (Embree's hybrid switch). Same-run
+/// ratios to `rtcOccluded16` on the bench's shadow rays, medians of 2-4
+/// interleaved rounds: 0 (never) B 0.75, C 0.76, T 0.73, K 1.04; 2: B 0.83,
+/// C 0.88, T 0.91, K 1.10; 4: B 0.82-0.84, C 0.88-1.01, T 0.92-0.97, K 1.33-1.35;
+/// 7: B 0.85, C 0.84, T 0.88, K 1.21; 3 and 5 within noise of 4.
+const SINGLE_MAX: u32 = 4;
+
+impl WideBvh {
+    /// Occlusion of up to [`PACKET`] rays of any directions (`out[j]` for
+    /// `rays[j]`), the same as [`WideBvh::occluded`] per ray: the per-ray
+    /// packet traversal on AVX-512, the single-ray kernel otherwise.
+    pub fn occluded_scattered(&self, rays: &[Ray], out: &mut [bool]) {
+        if self.avx512 {
+            self.occluded_hybrid(rays, out);
+        } else {
+            for (r, o) in rays.iter().zip(out.iter_mut()) {
+                *o = self.occluded(r);
+            }
+        }
+    }
+
+    /// The per-ray packet traversal for occlusion, on every SIMD level (the
+    /// portable node test without AVX-512).
+    fn occluded_hybrid(&self, rays: &[Ray], out: &mut [bool]) {
+        assert!(rays.len() <= PACKET && out.len() == rays.len());
+        if self.nodes.is_empty() || rays.is_empty() {
+            out.fill(false);
+            return;
+        }
+        let p = Packet::make_with(rays, self.avx2, self.avx512, true).expect("any signs");
+        let mut neg = [0u32; 3];
+        for a in 0..3 {
+            for j in 0..rays.len() {
+                neg[a] |= ((p.rdir[a][j] < 0.0) as u32) << j;
+            }
+        }
+        let l = Lanes {
+            p: &p,
+            tmax: std::array::from_fn(|j| rays.get(j).map_or(f32::NEG_INFINITY, |r| r.tmax)),
+            neg,
+        };
+        let occ = self.with_stack(|stack| {
+            #[cfg(target_arch = "x86_64")]
+            if self.avx512 {
+                // SAFETY: the CPU has AVX-512F (checked at build).
+                return unsafe { self.hybrid_avx512(&l, stack) };
+            }
+            self.hybrid_generic(&l, stack, node_test_portable, test_node_portable)
+        });
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = occ >> j & 1 == 1;
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f")]
+    unsafe fn hybrid_avx512(&self, l: &Lanes, stack: &mut [MaybeUninit<u64>]) -> u32 {
+        self.hybrid_generic(
+            l,
+            stack,
+            |n, l, live, h| unsafe { node_test_avx512(n, l, live, h) },
+            |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) },
+        )
+    }
+
+    /// Whether anything blocks ray `r` within the subtree `root`, by the
+    /// single-ray traversal (`occluded_generic` from another root) on
+    /// `stack`.
+    #[inline(always)]
+    fn occluded_subtree(
+        &self,
+        root: u32,
+        r: &RayPre,
+        stack: &mut [MaybeUninit<u64>],
+        test: &impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+    ) -> bool {
+        let tmax = r.ray.tmax;
+        let mut sp = 0usize;
+        let mut cur = root;
+        let mut tn = [0.0f32; 8];
+        loop {
+            if cur & LEAF == 0 {
+                // SAFETY: inner child indices were written by `collapse`.
+                let node = unsafe { self.nodes.get_unchecked(cur as usize) };
+                let mut mask = test(node, r, tmax, &mut tn);
+                if mask != 0 {
+                    self.prefetch_leaves(node, mask);
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        debug_assert!(sp < stack.len());
+                        // SAFETY: the caller leaves room for the subtree's
+                        // depth (7 per level).
+                        unsafe { stack.get_unchecked_mut(sp).write(node.child[i] as u64) };
+                        sp += 1;
+                    }
+                    cur = node.child[first];
+                    continue;
+                }
+            } else if self.leaf_occluded(cur, r) {
+                return true;
+            }
+            if sp == 0 {
+                return false;
+            }
+            sp -= 1;
+            // SAFETY: entries below `sp` were written above.
+            cur = unsafe { stack.get_unchecked(sp).assume_init() } as u32;
+        }
+    }
+
+    /// The traversal: stack entries are `ray mask << 32 | child`; children
+    /// are entered in node order (as in `occluded_generic`). Returns the
+    /// occluded rays' mask.
+    #[inline(always)]
+    fn hybrid_generic(
+        &self,
+        l: &Lanes,
+        stack: &mut [MaybeUninit<u64>],
+        test: impl Fn(&Node8, &Lanes, u32, &mut [u32; 8]) -> u32,
+        single: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+    ) -> u32 {
+        let p = l.p;
+        let all = if p.n == PACKET { u32::MAX >> 16 } else { (1u32 << p.n) - 1 };
+        let mut active = all;
+        // Leaf state: `tmax` and `best` as `leaf16` updates them (an
+        // occluded ray gets -inf), single-ray data made on first use.
+        let mut tmax = l.tmax;
+        let mut best: [Best; PACKET] =
+            std::array::from_fn(|j| Best { t: tmax[j], prim: u32::MAX, uv: Vec2::ZERO });
+        let mut pre: [MaybeUninit<RayPre>; PACKET] = [const { MaybeUninit::uninit() }; PACKET];
+        let mut have = 0u32;
+        // Rays per watertight permutation (`kz + 3 * (d[kz] < 0)`), and
+        // their shears, made on first use (bit `c` of `have_shear`).
+        let mut groups = [0u32; 6];
+        if self.avx512 {
+            for j in 0..p.n {
+                let (x, y, z) = (p.d[0][j].abs(), p.d[1][j].abs(), p.d[2][j].abs());
+                let x_max = ((x > y) & (x > z)) as usize;
+                let kz = (1 - x_max) * (2 - (y > z) as usize);
+                groups[kz + 3 * (p.d[kz][j] < 0.0) as usize] |= 1 << j;
+            }
+        }
+        let mut shears: [MaybeUninit<PacketShear>; 6] = [const { MaybeUninit::uninit() }; 6];
+        let mut have_shear = 0u32;
+        let mut hits = [0u32; 8];
+        let mut sp = 0usize;
+        let (mut cur, mut rays) = (0u32, all);
+        loop {
+            if cur & LEAF == 0 && rays.count_ones() <= SINGLE_MAX {
+                // Few rays left: each finishes the subtree on its own.
+                for j in Bits(rays) {
+                    if have & (1 << j) == 0 {
+                        pre[j].write(RayPre::new(&p.rays[j]));
+                        have |= 1 << j;
+                    }
+                    // SAFETY: written just above or at an earlier leaf.
+                    let r = unsafe { pre[j].assume_init_ref() };
+                    if self.occluded_subtree(cur, r, &mut stack[sp..], &single) {
+                        active &= !(1 << j);
+                    }
+                }
+                if active == 0 {
+                    return all;
+                }
+            } else if cur & LEAF == 0 {
+                // SAFETY: inner child indices were written by `collapse`.
+                let node = unsafe { self.nodes.get_unchecked(cur as usize) };
+                let mut mask = test(node, l, rays, &mut hits);
+                if mask != 0 {
+                    self.prefetch_leaves(node, mask);
+                    let first = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        debug_assert!(sp < stack.len());
+                        // SAFETY: `stack_need` bounds the depth (7 per level).
+                        unsafe {
+                            stack.get_unchecked_mut(sp).write((hits[i] as u64) << 32 | node.child[i] as u64)
+                        };
+                        sp += 1;
+                    }
+                    (cur, rays) = (node.child[first], hits[first]);
+                    continue;
+                }
+            } else {
+                let mut left = rays;
+                #[cfg(target_arch = "x86_64")]
+                if self.avx512 && cur & MIXED == 0 && left.count_ones() >= LEAF16_MIN_RAYS {
+                    for c in 0..6 {
+                        let g = left & groups[c];
+                        if g.count_ones() < LEAF16_MIN_RAYS {
+                            continue;
+                        }
+                        if have_shear & (1 << c) == 0 {
+                            let k = permutation(p.rays[g.trailing_zeros() as usize].d);
+                            shears[c].write(PacketShear::for_axes(p, k));
+                            have_shear |= 1 << c;
+                        }
+                        // SAFETY: written just above or at an earlier leaf;
+                        // the CPU has AVX-512F (checked at build).
+                        unsafe {
+                            let sh = shears[c].assume_init_ref();
+                            self.leaf16(cur, p, sh, g, &mut best, &mut tmax, true);
+                        }
+                        left &= !g;
+                    }
+                }
+                for j in Bits(left) {
+                    if have & (1 << j) == 0 {
+                        pre[j].write(RayPre::new(&p.rays[j]));
+                        have |= 1 << j;
+                    }
+                    // SAFETY: written just above or at an earlier leaf.
+                    if self.leaf_occluded(cur, unsafe { pre[j].assume_init_ref() }) {
+                        tmax[j] = f32::NEG_INFINITY;
+                    }
+                }
+                for j in Bits(rays) {
+                    if tmax[j] == f32::NEG_INFINITY {
+                        active &= !(1 << j);
+                    }
+                }
+                if active == 0 {
+                    return all;
+                }
+            }
+            loop {
+                if sp == 0 {
+                    return all & !active;
+                }
+                sp -= 1;
+                // SAFETY: entries below `sp` were written above.
+                let k = unsafe { stack.get_unchecked(sp).assume_init() };
+                let m = (k >> 32) as u32 & active;
+                if m != 0 {
+                    (cur, rays) = (k as u32, m);
+                    break;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::scenes::bumpy_torus;
+    use crate::render::sampler::Sampler;
+
+    /// The per-ray packet traversal, with the AVX-512 and the portable node
+    /// test, gives every ray the single-ray occlusion: rays of mixed
+    /// direction signs and permutations, segments that end before, at and
+    /// past the surface (so rays retire mid-packet), rays aimed exactly at
+    /// vertices and edge midpoints, and packets of every size.
+    #[test]
+    fn hybrid_occlusion_matches_single_rays() {
+        let prims = bumpy_torus(120, 60);
+        let full = WideBvh::build(&prims);
+        let mut portable = WideBvh::build(&prims);
+        (portable.avx512, portable.avx2) = (false, false);
+        let mut s = Sampler::new(7, 0, 0, 0);
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * s.next_1d();
+        let mut rays = Vec::new();
+        for (k, w) in prims.windows(8).enumerate().step_by(29) {
+            let o = match k % 3 {
+                0 => Vec3::new(0.0, 2.2, 2.6),
+                1 => Vec3::new(1.0, 0.0, 0.0),
+                _ => Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0)),
+            };
+            for p in w {
+                let Primitive::Triangle(p) = *p else { unreachable!() };
+                let d = 0.5 * (p[1] + p[2]) - o;
+                rays.push(Ray::new(o, p[1] - o, 0.0, u(0.5, 1.5)));
+                rays.push(Ray::new(o, d, 0.0, if k % 2 == 0 { 1.0 } else { 1e4 }));
+                let d = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+                rays.push(Ray::new(o, d, u(0.0, 0.1), u(0.1, 4.0)));
+            }
+        }
+        let (mut occluded, mut packets) = (0, 0);
+        for n in [PACKET, 1, 3, 7, 13] {
+            for c in rays.chunks(n) {
+                let want: Vec<bool> = c.iter().map(|r| full.occluded(r)).collect();
+                for w in [&full, &portable] {
+                    let mut got = [false; PACKET];
+                    w.occluded_hybrid(c, &mut got[..c.len()]);
+                    assert_eq!(got[..c.len()], want[..], "{n} rays");
+                    let mut got = [false; PACKET];
+                    w.occluded_scattered(c, &mut got[..c.len()]);
+                    assert_eq!(got[..c.len()], want[..], "{n} rays");
+                }
+                occluded += want.iter().filter(|&&o| o).count();
+                packets += (want.iter().any(|&o| o) && want.iter().any(|&o| !o)) as usize;
+            }
+        }
+        assert!(occluded > rays.len() / 2, "rays should be occluded: {occluded} of {}", rays.len());
+        assert!(packets > 100, "too few packets with rays retiring mid-packet: {packets}");
+    }
+}
