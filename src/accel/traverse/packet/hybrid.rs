@@ -54,6 +54,7 @@ fn node_test_portable(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -> u
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 #[inline]
+#[allow(clippy::needless_range_loop)] // lane loops
 unsafe fn node_test_avx512(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -> u32 {
     use std::arch::x86_64::*;
     let p = l.p;
@@ -115,6 +116,7 @@ impl WideBvh {
 
     /// The per-ray packet traversal for occlusion, on every SIMD level (the
     /// portable node test without AVX-512).
+    #[allow(clippy::needless_range_loop)] // lane loops
     fn occluded_hybrid(&self, rays: &[Ray], out: &mut [bool]) {
         assert!(rays.len() <= PACKET && out.len() == rays.len());
         if self.nodes.is_empty() || rays.is_empty() {
