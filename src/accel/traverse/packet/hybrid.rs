@@ -97,7 +97,9 @@ unsafe fn node_test_avx512(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8])
 /// ratios to `rtcOccluded16` on the bench's shadow rays, medians of 2-4
 /// interleaved rounds: 0 (never) B 0.75, C 0.76, T 0.73, K 1.04; 2: B 0.83,
 /// C 0.88, T 0.91, K 1.10; 4: B 0.82-0.84, C 0.88-1.01, T 0.92-0.97, K 1.33-1.35;
-/// 7: B 0.85, C 0.84, T 0.88, K 1.21; 3 and 5 within noise of 4.
+/// 7: B 0.85, C 0.84, T 0.88, K 1.21; 3 and 5 within noise of 4. Leaves
+/// take `leaf16` from [`LEAF16_MIN_RAYS`] rays of one permutation; 2, 5 and
+/// never (5 rounds) were within noise of 3 (B 0.83-0.89, C 0.83-0.88, T 0.90-0.92).
 const SINGLE_MAX: u32 = 4;
 
 impl WideBvh {
