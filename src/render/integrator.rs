@@ -172,7 +172,8 @@ struct Batch {
     /// Continuation rays of `next`, and their hits.
     next_rays: Vec<Ray>,
     next_hits: Vec<Option<Hit>>,
-    /// Per BSDF its reflectance if it is diffuse with a constant one.
+    /// Per BSDF its reflectance if it is diffuse with a constant one and
+    /// the 8-lane blocks are on (built once per render, [`diffuse_rhos`]).
     diffuse_rho: Vec<Option<Vec3>>,
     /// The vertices shaded this step whose BSDF is such a diffuse one, in
     /// blocks of 8 lanes ([`diffuse_lanes`]), and their emitter sampling:
@@ -182,9 +183,20 @@ struct Batch {
     diffuse_u1: Vec<f32>,
     diffuse_u2: Vec<Vec2>,
     diffuse_es: Vec<Option<EmitterSample>>,
-    /// Shade every vertex with the one-vertex loops (for the test that
-    /// the 8-lane blocks give their bits).
-    one_vertex: bool,
+}
+
+/// [`Batch::diffuse_rho`] of `world`: all `None` without `lanes` (every
+/// vertex then takes the one-vertex loops, for the test that the 8-lane
+/// blocks give their bits).
+fn diffuse_rhos(world: &World, lanes: bool) -> Vec<Option<Vec3>> {
+    world
+        .bsdfs
+        .iter()
+        .map(|b| match b {
+            Bsdf::Diffuse { reflectance: Texture::Constant(rho) } if lanes => Some(*rho),
+            _ => None,
+        })
+        .collect()
 }
 
 /// The first `n` elements of `v`, grown with `fill` if shorter (never
@@ -249,7 +261,6 @@ fn trace_batch(
         diffuse_u1,
         diffuse_u2,
         diffuse_es,
-        one_vertex,
     } = batch;
     // Every per-step list holds at most one entry per path.
     let ray0 = Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0);
@@ -272,12 +283,8 @@ fn trace_batch(
     let diffuse_u1 = slots(diffuse_u1, n, 0.0);
     let diffuse_u2 = slots(diffuse_u2, n, Vec2::ZERO);
     let diffuse_es = slots(diffuse_es, n, None);
-    diffuse_rho.clear();
-    diffuse_rho.extend(world.bsdfs.iter().map(|b| match b {
-        Bsdf::Diffuse { reflectance: Texture::Constant(rho) } if !*one_vertex => Some(*rho),
-        _ => None,
-    }));
     let diffuse_rho = &diffuse_rho[..];
+    debug_assert_eq!(diffuse_rho.len(), world.bsdfs.len());
 
     // Camera rays
     *rays += n as u64;
@@ -495,7 +502,12 @@ fn trace_batch(
             }
         }
 
-        // Continuation rays: emitters they hit (MIS), then Russian roulette
+        // Continuation rays: emitters they hit (MIS), then Russian roulette.
+        // (Measured negative: this loop in 8-lane blocks for flat-mesh hits,
+        // same bits, took +7.4% instructions (96.9 -> 104.1 M on the 32²
+        // callgrind run) and 0.80-0.87x samples/s: gathering ~40 values per
+        // hit from `Path` into lanes and back costs more than the ~26 lane
+        // instructions per hit save. It needs the path state in SoA first.)
         let m = num_next;
         *rays += m as u64;
         world.accel.intersect_stream(&next_rays[..m], false, &mut next_hits[..m]);
@@ -658,9 +670,10 @@ fn render_on(
     // Per thread, for the whole render: `for_each_init` would build them
     // per rayon job (about twice per pass and thread), regrowing every
     // batch buffer (~0.4 MB) by reallocation and copies each time.
+    let diffuse_rho = diffuse_rhos(world, lanes);
     let scratch: Vec<Mutex<TileScratch>> = (0..rayon::current_num_threads().max(1))
         .map(|_| {
-            let batch = Batch { one_vertex: !lanes, ..Default::default() };
+            let batch = Batch { diffuse_rho: diffuse_rho.clone(), ..Default::default() };
             Mutex::new(TileScratch { batch, ..Default::default() })
         })
         .collect();
@@ -678,7 +691,8 @@ fn render_on(
             // `render_tile` and everything it calls must stay sequential.
             let k = rayon::current_thread_index().unwrap_or(0) % scratch.len();
             let mut scratch = scratch[k].lock().unwrap_or_else(|e| e.into_inner());
-            render_tile_dispatch(avx2, world, job, &generator, acc, &mut scratch, s0, s1);
+            let tile = Tile { world, job, generator: &generator, s0, s1 };
+            render_tile_dispatch(avx2, &tile, acc, &mut scratch);
             (control.progress)(((acc.px1 - acc.px0) * (acc.py1 - acc.py0) * (s1 - s0)) as u64);
         });
         spp_done = s1;
@@ -840,26 +854,26 @@ struct TileScratch {
     block_pixels: Vec<[u32; 2]>,
 }
 
-/// [`render_tile`], compiled for AVX2 when `avx2` (from
-/// [`has_avx2`], detected once per render).
-#[allow(clippy::too_many_arguments)]
-fn render_tile_dispatch(
-    avx2: bool,
-    world: &World,
-    job: &RenderJob,
-    generator: &RayGenerator,
-    acc: &mut TileAcc,
-    scratch: &mut TileScratch,
+/// What a call of [`render_tile`] renders: samples `s0..s1` of every pixel
+/// of its tile (the tile's pixels are in its [`TileAcc`]).
+struct Tile<'a> {
+    world: &'a World,
+    job: &'a RenderJob<'a>,
+    generator: &'a RayGenerator,
     s0: u32,
     s1: u32,
-) {
+}
+
+/// [`render_tile`], compiled for AVX2 when `avx2` (from
+/// [`has_avx2`], detected once per render).
+fn render_tile_dispatch(avx2: bool, tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: `avx2` comes from `has_avx2`, which detected the feature.
-        return unsafe { render_tile_avx2(world, job, generator, acc, scratch, s0, s1) };
+        return unsafe { render_tile_avx2(tile, acc, scratch) };
     }
     let _ = avx2;
-    render_tile(world, job, generator, acc, scratch, s0, s1);
+    render_tile(tile, acc, scratch);
 }
 
 /// [`render_tile`] with the inlined shading code compiled for AVX2: glam's
@@ -867,29 +881,14 @@ fn render_tile_dispatch(
 /// `a * b + c`, so every result is the same bits as the portable copy).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn render_tile_avx2(
-    world: &World,
-    job: &RenderJob,
-    generator: &RayGenerator,
-    acc: &mut TileAcc,
-    scratch: &mut TileScratch,
-    s0: u32,
-    s1: u32,
-) {
-    render_tile(world, job, generator, acc, scratch, s0, s1);
+fn render_tile_avx2(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
+    render_tile(tile, acc, scratch);
 }
 
 /// Adds samples `s0..s1` of every pixel of the tile.
 #[inline(always)]
-fn render_tile(
-    world: &World,
-    job: &RenderJob,
-    generator: &RayGenerator,
-    acc: &mut TileAcc,
-    scratch: &mut TileScratch,
-    s0: u32,
-    s1: u32,
-) {
+fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
+    let &Tile { world, job, generator, s0, s1 } = tile;
     let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
     let per_batch = (MAX_BATCH / pixels.max(1)).max(1);
     let TileScratch { batch, results, positions, block_index, block_pixels } = scratch;
