@@ -185,6 +185,39 @@ impl RayPre {
         }
         RayPre { ray: *ray, shear, o: ray.o.to_array(), rdir, near }
     }
+
+    /// [`RayPre::new`] in SSE/AVX lanes, with the same bits: the three
+    /// reciprocals as one 4-lane division, the near rows from one movemask,
+    /// the shear by [`RayShear::new_avx`].
+    ///
+    /// # Safety
+    /// The CPU has AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    unsafe fn new_avx2(ray: &Ray) -> RayPre {
+        use std::arch::x86_64::*;
+        // SAFETY: the caller's CPU has AVX2.
+        unsafe {
+            let shear = RayShear::new_avx(ray);
+            let d = _mm_setr_ps(ray.d.x, ray.d.y, ray.d.z, 1.0);
+            // `finite_rcp` per lane: |d| < 1e-30 becomes ±1e-30.
+            let sign = _mm_set1_ps(-0.0);
+            let tiny = _mm_cmplt_ps(_mm_andnot_ps(sign, d), _mm_set1_ps(1e-30));
+            let d = _mm_blendv_ps(d, _mm_or_ps(_mm_and_ps(d, sign), _mm_set1_ps(1e-30)), tiny);
+            let rdir4 = _mm_div_ps(_mm_set1_ps(1.0), d);
+            let neg = _mm_movemask_ps(_mm_cmplt_ps(rdir4, _mm_setzero_ps())) as usize;
+            let mut rdir = [0.0f32; 4];
+            _mm_storeu_ps(rdir.as_mut_ptr(), rdir4);
+            RayPre {
+                ray: *ray,
+                shear,
+                o: ray.o.to_array(),
+                rdir: [rdir[0], rdir[1], rdir[2]],
+                near: [neg & 1, 2 + ((neg >> 1) & 1), 4 + ((neg >> 2) & 1)],
+            }
+        }
+    }
 }
 
 /// A finite reciprocal of a direction component, so that `(b - o) * rdir`
@@ -650,7 +683,7 @@ impl WideBvh {
             // SAFETY: the CPU has AVX2 (checked at build).
             return unsafe { self.intersect_avx2(ray) };
         }
-        self.intersect_with(ray, test_node_portable)
+        self.intersect_with(&RayPre::new(ray), test_node_portable)
     }
 
     /// Whether anything lies on the ray within `[ray.tmin, ray.tmax)`.
@@ -663,7 +696,7 @@ impl WideBvh {
             // SAFETY: the CPU has AVX2 (checked at build).
             return unsafe { self.occluded_avx2(ray) };
         }
-        self.occluded_with(ray, test_node_portable)
+        self.occluded_with(&RayPre::new(ray), test_node_portable)
     }
 
     /// [`WideBvh::intersect`] on AVX2: the per-ray setup, the traversal and
@@ -675,31 +708,33 @@ impl WideBvh {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
-        self.intersect_with(ray, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+        // SAFETY: the CPU has AVX2 (checked at build).
+        let r = unsafe { RayPre::new_avx2(ray) };
+        self.intersect_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
-        self.occluded_with(ray, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+        // SAFETY: the CPU has AVX2 (checked at build).
+        let r = unsafe { RayPre::new_avx2(ray) };
+        self.occluded_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
     }
 
     #[inline(always)]
     fn intersect_with(
         &self,
-        ray: &Ray,
+        r: &RayPre,
         test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
     ) -> Option<Hit> {
-        let r = RayPre::new(ray);
-        let mut best = Best { t: ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| self.closest_generic(&r, &mut best, stack, test));
+        let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
+        self.with_stack(|stack| self.closest_generic(r, &mut best, stack, test));
         (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
     }
 
     #[inline(always)]
-    fn occluded_with(&self, ray: &Ray, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
-        let r = RayPre::new(ray);
-        self.with_stack(|stack| self.occluded_generic(&r, stack, test))
+    fn occluded_with(&self, r: &RayPre, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
+        self.with_stack(|stack| self.occluded_generic(r, stack, test))
     }
 
     #[inline(always)]
@@ -1159,6 +1194,32 @@ mod tests {
         assert!(one.0.len() > 1000, "{} nodes", one.0.len());
         for threads in [2, 3, 8] {
             assert!(key(&build(threads)) == one, "the tree differs with {threads} threads");
+        }
+    }
+
+    /// `RayPre::new_avx2` gives `RayPre::new`'s bits for every sign pattern
+    /// and tie of the direction (zeros, negative zeros, tiny, NaN, infinite).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_ray_setup_matches_the_portable_one() {
+        if !has_avx2() {
+            return;
+        }
+        let vals = [0.0f32, -0.0, 1e-31, -1e-31, 1e-30, 0.3, -0.3, 1.0, -3.7, f32::NAN, f32::INFINITY];
+        let key = |r: &RayPre| {
+            let (k, s) = r.shear.axes();
+            (k, s.map(f32::to_bits), r.rdir.map(f32::to_bits), r.near, r.o.map(f32::to_bits))
+        };
+        for &x in &vals {
+            for &y in &vals {
+                for &z in &vals {
+                    let ray =
+                        Ray { o: Vec3::new(0.5, -2.0, 7.0), d: Vec3::new(x, y, z), tmin: 0.0, tmax: 1.0 };
+                    // SAFETY: checked above.
+                    let v = unsafe { RayPre::new_avx2(&ray) };
+                    assert_eq!(key(&v), key(&RayPre::new(&ray)), "{:?}", ray.d);
+                }
+            }
         }
     }
 

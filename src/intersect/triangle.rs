@@ -28,6 +28,51 @@ impl RayShear {
         RayShear { kx, ky, kz, sx: d[kx & 3] / dz, sy: d[ky & 3] / dz, sz: 1.0 / dz, o: ray.o }
     }
 
+    /// [`RayShear::new`] in SSE/AVX lanes, with the same bits: the shear's
+    /// three divisions as one 4-lane division (IEEE division rounds each
+    /// lane as the scalar one), `d` permuted by `vpermilps` with an index
+    /// row from a table of the six permutations, instead of stored and
+    /// read back at runtime indices.
+    ///
+    /// # Safety
+    /// The CPU has AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    pub unsafe fn new_avx(ray: &Ray) -> Self {
+        use std::arch::x86_64::*;
+        /// `[kx, ky, kz, kz]` for `2 kz + (d[kz] < 0)`, as in [`permutation`].
+        static PERM: [[u32; 4]; 6] =
+            [[1, 2, 0, 0], [2, 1, 0, 0], [2, 0, 1, 1], [0, 2, 1, 1], [0, 1, 2, 2], [1, 0, 2, 2]];
+        let d = ray.d;
+        // As in `permutation` (same comparisons, so the same ties and NaNs).
+        let ad = d.abs();
+        let x_max = ((ad.x > ad.y) & (ad.x > ad.z)) as usize;
+        let y_gt_z = (ad.y > ad.z) as usize;
+        let kz = (1 - x_max) * (2 - y_gt_z);
+        // SAFETY: the caller's CPU has AVX; `PERM` rows are 16 bytes.
+        unsafe {
+            let d4 = _mm_setr_ps(d.x, d.y, d.z, 0.0);
+            let neg = (_mm_movemask_ps(_mm_cmplt_ps(d4, _mm_setzero_ps())) as usize >> kz) & 1;
+            let k = PERM.get_unchecked(2 * kz + neg);
+            let dp = _mm_permutevar_ps(d4, _mm_loadu_si128(k.as_ptr() as *const __m128i));
+            // [d[kx], d[ky], 1, d[kz]] / d[kz].
+            let s =
+                _mm_div_ps(_mm_blend_ps::<0b0100>(dp, _mm_set1_ps(1.0)), _mm_permute_ps::<0b1010_1010>(dp));
+            let mut sa = [0.0f32; 4];
+            _mm_storeu_ps(sa.as_mut_ptr(), s);
+            RayShear {
+                kx: k[0] as usize,
+                ky: k[1] as usize,
+                kz: k[2] as usize,
+                sx: sa[0],
+                sy: sa[1],
+                sz: sa[2],
+                o: ray.o,
+            }
+        }
+    }
+
     /// The axis permutation `[kx, ky, kz]` and the shear `[sx, sy, sz]`, for
     /// SIMD versions of [`intersect_triangle`] that must round identically.
     #[inline(always)]
@@ -136,6 +181,32 @@ mod tests {
                 for &z in &vals {
                     let d = Vec3::new(x, y, z);
                     assert_eq!(permutation(d), permutation_branchy(d), "{d:?}");
+                }
+            }
+        }
+    }
+
+    /// `RayShear::new_avx` gives `RayShear::new`'s axes and bits, for every
+    /// sign pattern and tie (zeros, negative zeros, tiny, NaN, infinite).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx_shear_matches_the_scalar_one() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let vals = [0.0f32, -0.0, 1e-38, 0.3, -0.3, 1.0, -1.0, 3.7, -3.7, f32::NAN, f32::INFINITY];
+        let key = |s: &RayShear| {
+            let (k, f) = s.axes();
+            (k, f.map(f32::to_bits), s.o.to_array().map(f32::to_bits))
+        };
+        for &x in &vals {
+            for &y in &vals {
+                for &z in &vals {
+                    let ray =
+                        Ray { o: Vec3::new(0.5, -2.0, 7.0), d: Vec3::new(x, y, z), tmin: 0.0, tmax: 1.0 };
+                    // SAFETY: checked above.
+                    let v = unsafe { RayShear::new_avx(&ray) };
+                    assert_eq!(key(&v), key(&RayShear::new(&ray)), "{:?}", ray.d);
                 }
             }
         }
