@@ -710,7 +710,7 @@ impl WideBvh {
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
-        self.intersect_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+        self.intersect_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2::<true>(n, r, tmax, tn) })
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -718,7 +718,7 @@ impl WideBvh {
     unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
-        self.occluded_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) })
+        self.occluded_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) })
     }
 
     #[inline(always)]
@@ -1010,17 +1010,28 @@ pub(crate) fn has_avx2() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn test_node_avx2(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
+unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
     use std::arch::x86_64::*;
     let rows = n.bounds.as_ptr() as *const f32;
     // SAFETY: `Node8` is 64-byte aligned and each row is 8 floats.
     unsafe {
+        // `(o - b) * -rdir`: the bits of `(b - o) * rdir` (rounding is odd
+        // in both operands; only an exact 0 may change its sign, which no
+        // comparison sees), with the box row as the subtraction's memory
+        // operand instead of a load of its own.
         macro_rules! slab {
             ($row:expr, $a:expr) => {
-                _mm256_mul_ps(
-                    _mm256_sub_ps(_mm256_load_ps(rows.add(8 * $row)), _mm256_set1_ps(r.o[$a])),
-                    _mm256_set1_ps(r.rdir[$a]),
-                )
+                if FOLD {
+                    _mm256_mul_ps(
+                        _mm256_sub_ps(_mm256_set1_ps(r.o[$a]), _mm256_load_ps(rows.add(8 * $row))),
+                        _mm256_set1_ps(-r.rdir[$a]),
+                    )
+                } else {
+                    _mm256_mul_ps(
+                        _mm256_sub_ps(_mm256_load_ps(rows.add(8 * $row)), _mm256_set1_ps(r.o[$a])),
+                        _mm256_set1_ps(r.rdir[$a]),
+                    )
+                }
             };
         }
         let nx = slab!(r.near[0], 0);
@@ -1068,11 +1079,16 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::*;
-        // SAFETY: SSE2 is part of x86_64; `Tri4` rows are 16-byte aligned.
+        // SAFETY: SSE2 is part of x86_64; `Tri4` rows are 16-byte aligned;
+        // the shear's axes are < 3.
         unsafe {
+            // The axes are < 3 (`permutation`); unchecked reads, so that no
+            // bounds check runs per ray and per leaf.
             let ([kx, ky, kz], s) = r.shear.axes();
-            let ld = |v: usize, a: usize| _mm_load_ps(b.p[v][a].as_ptr());
-            let (ox, oy, oz) = (_mm_set1_ps(r.o[kx]), _mm_set1_ps(r.o[ky]), _mm_set1_ps(r.o[kz]));
+            debug_assert!(kx < 3 && ky < 3 && kz < 3);
+            let ld = |v: usize, a: usize| _mm_load_ps(b.p[v].get_unchecked(a).as_ptr());
+            let o = |a: usize| _mm_set1_ps(*r.o.get_unchecked(a));
+            let (ox, oy, oz) = (o(kx), o(ky), o(kz));
             let (sx, sy, sz) = (_mm_set1_ps(s[0]), _mm_set1_ps(s[1]), _mm_set1_ps(s[2]));
             let vert = |v: usize| {
                 let x = _mm_sub_ps(ld(v, kx), ox);
