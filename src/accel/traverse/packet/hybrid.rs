@@ -157,7 +157,7 @@ impl WideBvh {
             l,
             stack,
             |n, l, live, h| unsafe { node_test_avx512(n, l, live, h) },
-            |n, r, tmax, tn| unsafe { test_node_avx2(n, r, tmax, tn) },
+            |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) },
         )
     }
 
