@@ -734,7 +734,7 @@ impl WideBvh {
 
     #[inline(always)]
     fn occluded_with(&self, r: &RayPre, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
-        self.with_stack(|stack| self.occluded_generic(r, stack, test))
+        self.with_stack(|stack| self.occluded_generic(0, r, stack, test))
     }
 
     #[inline(always)]
@@ -846,20 +846,23 @@ impl WideBvh {
         }
     }
 
-    /// Children are entered in node order, not nearest first: sorting them
+    /// Whether anything blocks `r` within the subtree `root` (0: the whole
+    /// tree; the per-ray packets finish subtrees with it). Children are
+    /// entered in node order, not nearest first: sorting them
     /// by entry distance as in `closest_generic` lost on shadow rays (two
     /// sessions of 5 and 7 interleaved rounds, ratio to Embree: B 0.95-1.00,
     /// C 0.99-1.03, T 0.88-0.91, K 0.87-0.96).
     #[inline(always)]
     fn occluded_generic(
         &self,
+        root: u32,
         r: &RayPre,
         stack: &mut [MaybeUninit<u64>],
         test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
     ) -> bool {
         let tmax = r.ray.tmax;
         let mut sp = 0usize;
-        let mut cur = 0u32;
+        let mut cur = root;
         let mut tn = [0.0f32; 8];
         loop {
             if cur & LEAF == 0 {
@@ -874,7 +877,8 @@ impl WideBvh {
                         let i = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
                         debug_assert!(sp < stack.len());
-                        // SAFETY: `stack_need` bounds the depth (7 per level).
+                        // SAFETY: `stack_need` bounds the depth (7 per level;
+                        // callers from an inner `root` pass the rest of theirs).
                         unsafe { stack.get_unchecked_mut(sp).write(node.child[i] as u64) };
                         sp += 1;
                     }

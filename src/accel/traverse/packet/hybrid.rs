@@ -161,54 +161,6 @@ impl WideBvh {
         )
     }
 
-    /// Whether anything blocks ray `r` within the subtree `root`, by the
-    /// single-ray traversal (`occluded_generic` from another root) on
-    /// `stack`.
-    #[inline(always)]
-    fn occluded_subtree(
-        &self,
-        root: u32,
-        r: &RayPre,
-        stack: &mut [MaybeUninit<u64>],
-        test: &impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
-    ) -> bool {
-        let tmax = r.ray.tmax;
-        let mut sp = 0usize;
-        let mut cur = root;
-        let mut tn = [0.0f32; 8];
-        loop {
-            if cur & LEAF == 0 {
-                // SAFETY: inner child indices were written by `collapse`.
-                let node = unsafe { self.nodes.get_unchecked(cur as usize) };
-                let mut mask = test(node, r, tmax, &mut tn);
-                if mask != 0 {
-                    self.prefetch_leaves(node, mask);
-                    let first = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        debug_assert!(sp < stack.len());
-                        // SAFETY: the caller leaves room for the subtree's
-                        // depth (7 per level).
-                        unsafe { stack.get_unchecked_mut(sp).write(node.child[i] as u64) };
-                        sp += 1;
-                    }
-                    cur = node.child[first];
-                    continue;
-                }
-            } else if self.leaf_occluded(cur, r) {
-                return true;
-            }
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            // SAFETY: entries below `sp` were written above.
-            cur = unsafe { stack.get_unchecked(sp).assume_init() } as u32;
-        }
-    }
-
     /// The traversal: stack entries are `ray mask << 32 | child`; children
     /// are entered in node order (as in `occluded_generic`). Returns the
     /// occluded rays' mask.
@@ -256,7 +208,7 @@ impl WideBvh {
                     }
                     // SAFETY: written just above or at an earlier leaf.
                     let r = unsafe { pre[j].assume_init_ref() };
-                    if self.occluded_subtree(cur, r, &mut stack[sp..], &single) {
+                    if self.occluded_generic(cur, r, &mut stack[sp..], &single) {
                         active &= !(1 << j);
                     }
                 }
