@@ -273,6 +273,40 @@ fn min_max16(x: &[f32; PACKET]) -> (f32, f32) {
     (lo[0], hi[0])
 }
 
+/// The packet rays' [`RayPre`], each made when the ray first reaches a
+/// leaf.
+pub(super) struct LazyRayPre {
+    pre: [MaybeUninit<RayPre>; PACKET],
+    /// Bit `j`: `pre[j]` is written.
+    have: u32,
+}
+
+impl LazyRayPre {
+    pub(super) fn new() -> LazyRayPre {
+        LazyRayPre { pre: [const { MaybeUninit::uninit() }; PACKET], have: 0 }
+    }
+
+    /// Ray `j`'s data (`rays[j]`, the same rays on every call).
+    #[inline(always)]
+    pub(super) fn get(&mut self, rays: &[Ray], j: usize) -> &RayPre {
+        if self.have & (1 << j) == 0 {
+            self.pre[j].write(RayPre::new(&rays[j]));
+            self.have |= 1 << j;
+        }
+        // SAFETY: written just above or on an earlier call.
+        unsafe { self.pre[j].assume_init_ref() }
+    }
+}
+
+/// The watertight axis `kz` of `permutation` for lane `j` of the SoA
+/// direction rows: the largest |d| axis (ties as in `permutation`).
+#[inline(always)]
+pub(super) fn lane_kz(d: &[[f32; PACKET]; 3], j: usize) -> usize {
+    let (x, y, z) = (d[0][j].abs(), d[1][j].abs(), d[2][j].abs());
+    let x_max = ((x > y) & (x > z)) as usize;
+    (1 - x_max) * (2 - (y > z) as usize)
+}
+
 /// The watertight-test axes and shears ([`RayShear`]) of every ray of a
 /// packet whose rays share the axis permutation, in SoA.
 struct PacketShear {
@@ -291,9 +325,7 @@ impl Packet<'_> {
         // past the last ray repeat ray 0.
         let mut kz = [0u32; PACKET];
         for (j, kz) in kz.iter_mut().enumerate() {
-            let (x, y, z) = (self.d[0][j].abs(), self.d[1][j].abs(), self.d[2][j].abs());
-            let x_max = ((x > y) & (x > z)) as u32;
-            *kz = (1 - x_max) * (2 - (y > z) as u32);
+            *kz = lane_kz(&self.d, j) as u32;
         }
         if kz.iter().fold(0, |m, &k| m | (k ^ kz[0])) != 0 {
             return None;
@@ -586,9 +618,8 @@ impl WideBvh {
         any: bool,
     ) {
         let mut tmax_arr: [f32; PACKET] = std::array::from_fn(|j| best[j].t);
-        // Per-ray data for the leaf tests, made on first use (bit `j` of `have`).
-        let mut pre: [MaybeUninit<RayPre>; PACKET] = [const { MaybeUninit::uninit() }; PACKET];
-        let mut have = 0u32;
+        // Per-ray data for the leaf tests, made on first use.
+        let mut pre = LazyRayPre::new();
         // The packet's shared watertight-test shear, made on first use.
         let mut shear: Option<Option<PacketShear>> = None;
         let packet_tmax =
@@ -647,12 +678,7 @@ impl WideBvh {
                     while rays != 0 {
                         let j = rays.trailing_zeros() as usize;
                         rays &= rays - 1;
-                        if have & (1 << j) == 0 {
-                            pre[j].write(RayPre::new(&p.rays[j]));
-                            have |= 1 << j;
-                        }
-                        // SAFETY: written just above or at an earlier leaf.
-                        let r = unsafe { pre[j].assume_init_ref() };
+                        let r = pre.get(p.rays, j);
                         if any {
                             if self.leaf_occluded(leaf, r) {
                                 best[j].t = f32::NEG_INFINITY;

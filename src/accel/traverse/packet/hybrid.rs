@@ -180,16 +180,13 @@ impl WideBvh {
         let mut tmax = l.tmax;
         let mut best: [Best; PACKET] =
             std::array::from_fn(|j| Best { t: tmax[j], prim: u32::MAX, uv: Vec2::ZERO });
-        let mut pre: [MaybeUninit<RayPre>; PACKET] = [const { MaybeUninit::uninit() }; PACKET];
-        let mut have = 0u32;
+        let mut pre = LazyRayPre::new();
         // Rays per watertight permutation (`kz + 3 * (d[kz] < 0)`), and
         // their shears, made on first use (bit `c` of `have_shear`).
         let mut groups = [0u32; 6];
         if self.avx512 {
             for j in 0..p.n {
-                let (x, y, z) = (p.d[0][j].abs(), p.d[1][j].abs(), p.d[2][j].abs());
-                let x_max = ((x > y) & (x > z)) as usize;
-                let kz = (1 - x_max) * (2 - (y > z) as usize);
+                let kz = lane_kz(&p.d, j);
                 groups[kz + 3 * (p.d[kz][j] < 0.0) as usize] |= 1 << j;
             }
         }
@@ -202,12 +199,7 @@ impl WideBvh {
             if cur & LEAF == 0 && rays.count_ones() <= SINGLE_MAX {
                 // Few rays left: each finishes the subtree on its own.
                 for j in Bits(rays) {
-                    if have & (1 << j) == 0 {
-                        pre[j].write(RayPre::new(&p.rays[j]));
-                        have |= 1 << j;
-                    }
-                    // SAFETY: written just above or at an earlier leaf.
-                    let r = unsafe { pre[j].assume_init_ref() };
+                    let r = pre.get(p.rays, j);
                     if self.occluded_generic(cur, r, &mut stack[sp..], &single) {
                         active &= !(1 << j);
                     }
@@ -260,12 +252,7 @@ impl WideBvh {
                     }
                 }
                 for j in Bits(left) {
-                    if have & (1 << j) == 0 {
-                        pre[j].write(RayPre::new(&p.rays[j]));
-                        have |= 1 << j;
-                    }
-                    // SAFETY: written just above or at an earlier leaf.
-                    if self.leaf_occluded(cur, unsafe { pre[j].assume_init_ref() }) {
+                    if self.leaf_occluded(cur, pre.get(p.rays, j)) {
                         tmax[j] = f32::NEG_INFINITY;
                     }
                 }
