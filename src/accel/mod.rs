@@ -373,11 +373,14 @@ impl Accel {
 
     /// Occlusion of many rays (`out[i]` for `rays[i]`); see
     /// [`Accel::intersect_stream`]. Scattered rays (`coherent = false`) go
-    /// to the per-ray packet kernel on AVX-512 (`WideBvh::occluded_scattered`:
-    /// each child box against all 16 rays), one by one otherwise. Same-run
-    /// ratio to `rtcOccluded16` on the bench's shadow rays, old (one by one)
-    /// -> new, medians of 2 interleaved rounds: A 0.65 -> 0.79, B 0.56 -> 0.84,
-    /// C 0.64 -> 0.88, T 0.78 -> 0.97, K 0.75 -> 1.35.
+    /// to the per-ray packet kernel on AVX2 and AVX-512
+    /// (`WideBvh::occluded_scattered`: each child box against all 16 rays),
+    /// one by one otherwise. Same-run ratio to `rtcOccluded16` on the
+    /// bench's shadow rays, old (one by one) -> new, medians of 2 interleaved
+    /// rounds on AVX-512: A 0.65 -> 0.79, B 0.56 -> 0.84, C 0.64 -> 0.88,
+    /// T 0.78 -> 0.97, K 0.75 -> 1.35; on AVX2 (EPYC, 2 cores, 3 interleaved
+    /// rounds, `LOFT_BENCH_CPU=3`): B 0.69 -> 0.93, C 0.73 -> 0.92,
+    /// T 0.80 -> 0.98, K 0.92 -> 1.18.
     pub fn occluded_stream(&self, rays: &[Ray], coherent: bool, out: &mut [bool]) {
         assert_eq!(rays.len(), out.len());
         if let Inner::Wide(w) = &self.inner {

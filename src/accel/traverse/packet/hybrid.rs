@@ -1,7 +1,8 @@
 //! Per-ray packet traversal for occlusion (the shape of Embree's hybrid
 //! `BVHNIntersectorKHybrid`): at every node each child box is tested against
 //! every live ray of the packet, with the ray's own origin, reciprocal
-//! direction, `tmin` and `tmax` (16 lanes per child box on AVX-512), so rays
+//! direction, `tmin` and `tmax` (16 lanes per child box on AVX-512, two
+//! halves of 8 on AVX2), so rays
 //! of any direction signs share a packet and diverging rays cost no false
 //! entries. A child is entered if any live ray hits its box; it is pushed
 //! with the mask of those rays, and rays that have since been found occluded
@@ -92,6 +93,66 @@ unsafe fn node_test_avx512(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8])
     }
 }
 
+/// [`node_test_portable`] on AVX2: per 8-ray half of the packet (a half
+/// without live rays is skipped), each non-empty child box against its 8
+/// rays, with the rays' rows in registers (origin, reciprocal direction,
+/// `tmin`, `tmax`: 8 ymm) and the box planes broadcast. The near and far
+/// distances per axis are the `min` and `max` of the two planes' products
+/// instead of a select by the direction's sign: for a non-empty box
+/// (`lo <= hi`), `lo - o <= hi - o` after rounding and the product with `r`
+/// is monotone, so the smaller product is the one the sign selects (equal
+/// values where they tie, so the same comparisons and the same mask).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -> u32 {
+    use std::arch::x86_64::*;
+    let p = l.p;
+    // SAFETY: every row is 16 floats, read as two halves of 8; `Node8` is
+    // 64-byte aligned and each bounds row is 8 floats; AVX2 is enabled.
+    unsafe {
+        let rows = n.bounds.as_ptr() as *const f32;
+        // Empty child lanes (inverted boxes) are missed by every ray.
+        let valid = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(
+            _mm256_load_ps(rows),
+            _mm256_load_ps(rows.add(8)),
+        )) as u32;
+        *hits = [0; 8];
+        let far = _mm256_set1_ps(ROBUST_FAR);
+        for h in 0..2 {
+            let lm = (live >> (8 * h)) & 0xff;
+            if lm == 0 {
+                continue;
+            }
+            let ld = |a: &[f32; PACKET]| _mm256_loadu_ps(a.as_ptr().add(8 * h));
+            let (o, r) =
+                ([ld(&p.o[0]), ld(&p.o[1]), ld(&p.o[2])], [ld(&p.rdir[0]), ld(&p.rdir[1]), ld(&p.rdir[2])]);
+            let (tmin, tmax) = (ld(&p.tmin), ld(&l.tmax));
+            for i in Bits(valid) {
+                let slab = |a: usize| {
+                    let lo = _mm256_set1_ps(*rows.add(16 * a + i));
+                    let hi = _mm256_set1_ps(*rows.add(16 * a + 8 + i));
+                    let lo = _mm256_mul_ps(_mm256_sub_ps(lo, o[a]), r[a]);
+                    let hi = _mm256_mul_ps(_mm256_sub_ps(hi, o[a]), r[a]);
+                    (_mm256_min_ps(lo, hi), _mm256_max_ps(lo, hi))
+                };
+                let (nx, fx) = slab(0);
+                let (ny, fy) = slab(1);
+                let (nz, fz) = slab(2);
+                let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, tmin));
+                let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, tmax));
+                let m = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, far))) as u32;
+                hits[i] |= (m & lm) << (8 * h);
+            }
+        }
+        let mut any = 0;
+        for (i, &m) in hits.iter().enumerate() {
+            any |= ((m != 0) as u32) << i;
+        }
+        any
+    }
+}
+
 /// Packets entering an inner node with at most this many live rays trace
 /// them one by one through its subtree (Embree's hybrid switch). Same-run
 /// ratios to `rtcOccluded16` on the bench's shadow rays, medians of 2-4
@@ -105,9 +166,9 @@ const SINGLE_MAX: u32 = 4;
 impl WideBvh {
     /// Occlusion of up to [`PACKET`] rays of any directions (`out[j]` for
     /// `rays[j]`), the same as [`WideBvh::occluded`] per ray: the per-ray
-    /// packet traversal on AVX-512, the single-ray kernel otherwise.
+    /// packet traversal on AVX2 and AVX-512, the single-ray kernel otherwise.
     pub fn occluded_scattered(&self, rays: &[Ray], out: &mut [bool]) {
-        if self.avx512 {
+        if self.avx2 {
             self.occluded_hybrid(rays, out);
         } else {
             for (r, o) in rays.iter().zip(out.iter_mut()) {
@@ -143,6 +204,11 @@ impl WideBvh {
                 // SAFETY: the CPU has AVX-512F (checked at build).
                 return unsafe { self.hybrid_avx512(&l, stack) };
             }
+            #[cfg(target_arch = "x86_64")]
+            if self.avx2 {
+                // SAFETY: the CPU has AVX2 (checked at build).
+                return unsafe { self.hybrid_avx2(&l, stack) };
+            }
             self.hybrid_generic(&l, stack, node_test_portable, test_node_portable)
         });
         for (j, o) in out.iter_mut().enumerate() {
@@ -157,6 +223,17 @@ impl WideBvh {
             l,
             stack,
             |n, l, live, h| unsafe { node_test_avx512(n, l, live, h) },
+            |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) },
+        )
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn hybrid_avx2(&self, l: &Lanes, stack: &mut [MaybeUninit<u64>]) -> u32 {
+        self.hybrid_generic(
+            l,
+            stack,
+            |n, l, live, h| unsafe { node_test_avx2(n, l, live, h) },
             |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) },
         )
     }
@@ -297,6 +374,10 @@ mod tests {
     fn hybrid_occlusion_matches_single_rays() {
         let prims = bumpy_torus(120, 60);
         let full = WideBvh::build(&prims);
+        // On an AVX-512 machine `full` takes the AVX-512 node test; this
+        // one the AVX2 test there too.
+        let mut avx2 = WideBvh::build(&prims);
+        avx2.avx512 = false;
         let mut portable = WideBvh::build(&prims);
         (portable.avx512, portable.avx2) = (false, false);
         let mut s = Sampler::new(7, 0, 0, 0);
@@ -321,7 +402,7 @@ mod tests {
         for n in [PACKET, 1, 3, 7, 13] {
             for c in rays.chunks(n) {
                 let want: Vec<bool> = c.iter().map(|r| full.occluded(r)).collect();
-                for w in [&full, &portable] {
+                for w in [&full, &avx2, &portable] {
                     let mut got = [false; PACKET];
                     w.occluded_hybrid(c, &mut got[..c.len()]);
                     assert_eq!(got[..c.len()], want[..], "{n} rays");
@@ -335,5 +416,76 @@ mod tests {
         }
         assert!(occluded > rays.len() / 2, "rays should be occluded: {occluded} of {}", rays.len());
         assert!(packets > 100, "too few packets with rays retiring mid-packet: {packets}");
+    }
+
+    /// The AVX2 node test gives every live ray the portable test's mask:
+    /// random boxes (some empty, some flat, some with a face exactly at a
+    /// ray's origin) against rays of mixed signs (some axis-parallel, so
+    /// the reciprocal is the clamped ±1e30), with random live masks over
+    /// both halves of the packet and packets of every size.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    #[allow(clippy::needless_range_loop)] // lane loops
+    fn avx2_node_test_matches_the_portable_one() {
+        if !has_avx2() {
+            return;
+        }
+        let mut s = Sampler::new(11, 0, 0, 0);
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * s.next_1d();
+        let (mut entered, mut missed) = (0, 0);
+        for k in 0..3000 {
+            let n = 1 + k % PACKET;
+            let mut node = EMPTY_NODE;
+            let o0 = Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0));
+            let boxes = k % 9;
+            for i in 0..boxes {
+                for a in 0..3 {
+                    let (c, h) = (u(-2.5, 2.5), u(0.0, 1.5));
+                    // A face exactly at the first ray's origin; a flat box.
+                    let lo = if i == 2 { o0[a] } else { c - h };
+                    let hi = if i == 4 && a == 1 { lo } else { lo + 2.0 * h };
+                    (node.bounds[2 * a][i], node.bounds[2 * a + 1][i]) = (lo, hi);
+                }
+            }
+            let rays: Vec<Ray> = (0..n)
+                .map(|j| {
+                    let o = if j == 0 { o0 } else { Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0)) };
+                    // Half the rays aimed at a box's centre.
+                    let i = j % 8;
+                    let mut d = if j % 2 == 0 && i < boxes {
+                        let c = |a: usize| 0.5 * (node.bounds[2 * a][i] + node.bounds[2 * a + 1][i]);
+                        Vec3::new(c(0), c(1), c(2)) - o
+                    } else {
+                        Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0))
+                    };
+                    if j % 5 == 0 {
+                        d[j % 3] = if j % 2 == 0 { 0.0 } else { -0.0 };
+                    }
+                    Ray::new(o, d, u(0.0, 0.5), u(0.5, 6.0))
+                })
+                .collect();
+            let p = Packet::make_with(&rays, true, false, true).expect("any signs");
+            let mut neg = [0u32; 3];
+            for a in 0..3 {
+                for j in 0..n {
+                    neg[a] |= ((p.rdir[a][j] < 0.0) as u32) << j;
+                }
+            }
+            let l = Lanes {
+                p: &p,
+                tmax: std::array::from_fn(|j| rays.get(j).map_or(f32::NEG_INFINITY, |r| r.tmax)),
+                neg,
+            };
+            let all = (1u32 << n) - 1;
+            let live = if k % 4 == 0 { all } else { all & (u(0.0, 65536.0) as u32) };
+            let (mut want, mut got) = ([0u32; 8], [7u32; 8]);
+            let want_any = node_test_portable(&node, &l, live, &mut want);
+            // SAFETY: the CPU has AVX2 (checked above).
+            let got_any = unsafe { node_test_avx2(&node, &l, live, &mut got) };
+            assert_eq!((got_any, got), (want_any, want), "packet {k}, live {live:#x}");
+            entered += want.iter().map(|m| m.count_ones()).sum::<u32>();
+            missed += (0..8).map(|i| (live & !want[i]).count_ones()).sum::<u32>();
+        }
+        assert!(entered > 5000 && missed > 5000, "entered {entered}, missed {missed}");
     }
 }
