@@ -1,7 +1,8 @@
 //! Packet traversal: up to [`PACKET`] rays whose direction signs agree
 //! share one interval node test per node; leaf boxes are then tested per
-//! ray, and triangles 16 rays per triangle on AVX-512 ([`WideBvh::leaf16`])
-//! or one ray at a time with the single-ray leaf tests. Split out of
+//! ray, and triangles 16 rays per triangle on AVX-512 ([`WideBvh::leaf16`]),
+//! 8 per triangle on AVX2 ([`WideBvh::leaf8`]), or one ray at a time with
+//! the single-ray leaf tests. Split out of
 //! `traverse.rs` so the packet and single-ray kernels can change apart; it
 //! shares that module's nodes, leaves and ray set-up.
 
@@ -366,6 +367,18 @@ impl PacketShear {
 }
 
 mod hybrid;
+mod leaf8;
+use leaf8::halves_with;
+
+/// Without AVX-512, packet leaves test the rays of an 8-ray half with
+/// [`WideBvh::leaf8`] if at least this many of them enter the leaf (the
+/// rest one by one). Same-run ratios to `rtcIntersect16` on camera rays
+/// (EPYC, AVX2, `LOFT_BENCH_CPU=3`, 3 interleaved rounds), one by one ->
+/// `leaf8` from 3 rays: B 1.03 -> 1.11, C 0.99 -> 1.14, T 1.06 -> 1.13,
+/// K 2.26 -> 3.38. In the per-ray occlusion packets (`hybrid`) 3, 5 and
+/// never were within noise on shadow rays (3 rounds each, B 0.87-0.91,
+/// C 0.88-0.92, T 0.93-0.97, K 1.05-1.10; SINGLE_MAX 2, 4, 6 and 8 likewise).
+const LEAF8_MIN_RAYS: u32 = 3;
 
 impl WideBvh {
     /// The triangle-only `leaf` against the packet rays in `rays`, 16 rays
@@ -673,6 +686,20 @@ impl WideBvh {
                             // SAFETY: the CPU has AVX-512F (checked at build).
                             unsafe { self.leaf16(leaf, p, sh, rays, best, &mut tmax_arr, any) };
                             rays = 0;
+                        }
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    if self.avx2 && !self.avx512 && leaf & MIXED == 0 && rays.count_ones() >= LEAF8_MIN_RAYS {
+                        let g = halves_with(rays, LEAF8_MIN_RAYS);
+                        if g != 0 {
+                            if shear.is_none() {
+                                shear = Some(p.shear());
+                            }
+                            if let Some(Some(sh)) = &shear {
+                                // SAFETY: the CPU has AVX2 (checked at build).
+                                unsafe { self.leaf8(leaf, p, sh, g, best, &mut tmax_arr, any) };
+                                rays &= !g;
+                            }
                         }
                     }
                     while rays != 0 {

@@ -261,7 +261,7 @@ impl WideBvh {
         // Rays per watertight permutation (`kz + 3 * (d[kz] < 0)`), and
         // their shears, made on first use (bit `c` of `have_shear`).
         let mut groups = [0u32; 6];
-        if self.avx512 {
+        if self.avx2 {
             for j in 0..p.n {
                 let kz = lane_kz(&p.d, j);
                 groups[kz + 3 * (p.d[kz][j] < 0.0) as usize] |= 1 << j;
@@ -308,10 +308,15 @@ impl WideBvh {
             } else {
                 let mut left = rays;
                 #[cfg(target_arch = "x86_64")]
-                if self.avx512 && cur & MIXED == 0 && left.count_ones() >= LEAF16_MIN_RAYS {
+                if self.avx2 && cur & MIXED == 0 && left.count_ones() >= LEAF16_MIN_RAYS.min(LEAF8_MIN_RAYS) {
                     for c in 0..6 {
                         let g = left & groups[c];
-                        if g.count_ones() < LEAF16_MIN_RAYS {
+                        let g = match self.avx512 {
+                            true if g.count_ones() >= LEAF16_MIN_RAYS => g,
+                            true => 0,
+                            false => halves_with(g, LEAF8_MIN_RAYS),
+                        };
+                        if g == 0 {
                             continue;
                         }
                         if have_shear & (1 << c) == 0 {
@@ -323,7 +328,11 @@ impl WideBvh {
                         // the CPU has AVX-512F (checked at build).
                         unsafe {
                             let sh = shears[c].assume_init_ref();
-                            self.leaf16(cur, p, sh, g, &mut best, &mut tmax, true);
+                            if self.avx512 {
+                                self.leaf16(cur, p, sh, g, &mut best, &mut tmax, true);
+                            } else {
+                                self.leaf8(cur, p, sh, g, &mut best, &mut tmax, true);
+                            }
                         }
                         left &= !g;
                     }
