@@ -342,13 +342,20 @@ impl Accel {
     /// per sign on the mixed axes, B shadow 0.06 Mrays/s, K shadow +39%:
     /// interval bounds of diverging rays enter nearly every box). Embree uses
     /// `rtcIntersect16`, with its coherent-rays flag if `coherent`. Same
-    /// results as [`Accel::intersect`] per ray.
+    /// results as [`Accel::intersect`] per ray. Since then scattered rays go
+    /// to the per-ray closest-hit packets on AVX2
+    /// (`WideBvh::intersect_scattered`), single rays without it. Same-run
+    /// ratio to `rtcIntersect16` on the bench's bounce rays (EPYC, AVX2,
+    /// 3 interleaved rounds), single -> per-ray packets: B 0.75 -> 0.87,
+    /// C 0.67 -> 0.89, T 0.79 -> 0.90, K 1.74 -> 2.45. The renderer on the
+    /// Cornell box (callgrind, 32x32, 16 spp): 91.35 -> 90.62 M instructions.
     pub fn intersect_stream(&self, rays: &[Ray], coherent: bool, out: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), out.len());
         if let Inner::Wide(w) = &self.inner {
             if !coherent {
-                for (r, o) in rays.iter().zip(out.iter_mut()) {
-                    *o = w.intersect(r);
+                let n = traverse::PACKET;
+                for (r, o) in rays.chunks(n).zip(out.chunks_mut(n)) {
+                    w.intersect_scattered(r, o);
                 }
                 return;
             }

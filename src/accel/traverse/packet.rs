@@ -367,6 +367,7 @@ impl PacketShear {
 }
 
 mod hybrid;
+mod hybrid_closest;
 mod leaf8;
 use leaf8::halves_with;
 

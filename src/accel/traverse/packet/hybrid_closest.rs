@@ -1,0 +1,320 @@
+//! Per-ray packet traversal for closest hits of scattered rays (AVX2): the
+//! occlusion traversal of `hybrid` with each ray's own shrinking `tmax`,
+//! children entered nearest first by the least entry distance of their
+//! rays, stack entries carrying that distance and the rays' mask (rays
+//! whose hit is nearer are dropped when it is popped), and subtrees
+//! entered by few rays finished ray by ray.
+
+use super::*;
+
+/// The children of `n` that the live rays enter within their own
+/// `[tmin, tmax[j]]` (bit `i`; the rays in `hits[i]`), and per entered child
+/// the least entry distance of its rays (`tn[i]`). The operations of
+/// `node_test_avx2` in `hybrid` (so each ray's single-ray mask).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn node_test_closest_avx2(
+    n: &Node8,
+    p: &Packet,
+    tmax: &[f32; PACKET],
+    live: u32,
+    hits: &mut [u32; 8],
+    tn: &mut [f32; 8],
+) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: rows are 16 floats, read as two halves of 8; `Node8` is
+    // 64-byte aligned; AVX2 is enabled.
+    unsafe {
+        let rows = n.bounds.as_ptr() as *const f32;
+        let valid = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(
+            _mm256_load_ps(rows),
+            _mm256_load_ps(rows.add(8)),
+        )) as u32;
+        *hits = [0; 8];
+        *tn = [f32::INFINITY; 8];
+        let far = _mm256_set1_ps(ROBUST_FAR);
+        let inf = _mm256_set1_ps(f32::INFINITY);
+        let lane_bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        for h in 0..2 {
+            let lm = (live >> (8 * h)) & 0xff;
+            if lm == 0 {
+                continue;
+            }
+            let livev = _mm256_castsi256_ps(_mm256_cmpeq_epi32(
+                _mm256_and_si256(_mm256_set1_epi32(lm as i32), lane_bits),
+                lane_bits,
+            ));
+            let ld = |a: &[f32; PACKET]| _mm256_loadu_ps(a.as_ptr().add(8 * h));
+            let (o, r) =
+                ([ld(&p.o[0]), ld(&p.o[1]), ld(&p.o[2])], [ld(&p.rdir[0]), ld(&p.rdir[1]), ld(&p.rdir[2])]);
+            let (tmin, tm) = (ld(&p.tmin), ld(tmax));
+            for i in Bits(valid) {
+                let slab = |a: usize| {
+                    let lo = _mm256_set1_ps(*rows.add(16 * a + i));
+                    let hi = _mm256_set1_ps(*rows.add(16 * a + 8 + i));
+                    let lo = _mm256_mul_ps(_mm256_sub_ps(lo, o[a]), r[a]);
+                    let hi = _mm256_mul_ps(_mm256_sub_ps(hi, o[a]), r[a]);
+                    (_mm256_min_ps(lo, hi), _mm256_max_ps(lo, hi))
+                };
+                let (nx, fx) = slab(0);
+                let (ny, fy) = slab(1);
+                let (nz, fz) = slab(2);
+                let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, tmin));
+                let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, tm));
+                let c = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, far)), livev);
+                let m = _mm256_movemask_ps(c) as u32;
+                if m == 0 {
+                    continue;
+                }
+                hits[i] |= m << (8 * h);
+                // The least entry distance of the entering rays.
+                let x = _mm256_blendv_ps(inf, t0, c);
+                let x = _mm256_min_ps(x, _mm256_permute2f128_ps::<1>(x, x));
+                let x = _mm256_min_ps(x, _mm256_permute_ps::<0b0100_1110>(x));
+                let x = _mm256_min_ps(x, _mm256_permute_ps::<0b1011_0001>(x));
+                let x = _mm256_cvtss_f32(x);
+                tn[i] = if x < tn[i] { x } else { tn[i] };
+            }
+        }
+        let mut any = 0;
+        for (i, &m) in hits.iter().enumerate() {
+            any |= ((m != 0) as u32) << i;
+        }
+        any
+    }
+}
+
+/// Packets entering an inner node with at most this many live rays trace
+/// them one by one through its subtree. Ratios to `rtcIntersect16` on the
+/// bench's bounce rays (EPYC, AVX2, `LOFT_BENCH_CPU=3`, medians of 3
+/// interleaved rounds, from a build reading the settings from the
+/// environment, which cost some of the gain: the final build gives
+/// B 0.87, C 0.89, T 0.90, K 2.45; single rays B 0.74, C 0.67, T 0.82,
+/// K 1.73): 2: B 0.76, C 0.75, T 0.77, K 1.78; 4: B 0.78, C 0.74,
+/// T 0.79, K 1.81; 6: B 0.80, C 0.75, T 0.82, K 1.83; 8: B 0.81, C 0.76,
+/// T 0.80, K 1.86, all with `leaf8` from 3 rays of a half; 4 with leaf
+/// triangles tested one ray at a time: B 0.83, C 0.80, T 0.83, K 1.83.
+const CLOSEST_SINGLE_MAX: u32 = 4;
+
+impl WideBvh {
+    /// Closest hits of up to [`PACKET`] rays of any directions (`out[j]` for
+    /// `rays[j]`), the same as [`WideBvh::intersect`] per ray: the per-ray
+    /// packet traversal on AVX2, the single-ray kernel otherwise.
+    pub fn intersect_scattered(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        assert!(rays.len() <= PACKET && out.len() == rays.len());
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 && !self.nodes.is_empty() && !rays.is_empty() && self.stack_need <= STACK_SIZE {
+            // SAFETY: the CPU has AVX2 (checked at build).
+            unsafe { self.closest_hybrid_avx2(rays, out) };
+            return;
+        }
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.intersect(r);
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::needless_range_loop)] // lane loops
+    unsafe fn closest_hybrid_avx2(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        let p = Packet::make_with(rays, true, false, true).expect("any signs");
+        let all = if p.n == PACKET { u32::MAX >> 16 } else { (1u32 << p.n) - 1 };
+        let mut tmax: [f32; PACKET] =
+            std::array::from_fn(|j| rays.get(j).map_or(f32::NEG_INFINITY, |r| r.tmax));
+        let mut best: [Best; PACKET] =
+            std::array::from_fn(|j| Best { t: tmax[j], prim: u32::MAX, uv: Vec2::ZERO });
+        let mut pre = LazyRayPre::new();
+        let single = |n: &Node8, r: &RayPre, tmax: f32, tn: &mut [f32; 8]| unsafe {
+            test_node_avx2::<true>(n, r, tmax, tn)
+        };
+        let mut fixed = [MaybeUninit::<u64>::uninit(); STACK_SIZE];
+        let stack = &mut fixed[..];
+        let mut masks = [0u32; STACK_SIZE];
+        let (mut hits, mut tn) = ([0u32; 8], [0.0f32; 8]);
+        let mut sp = 0usize;
+        let (mut cur, mut rays_in) = (0u32, all);
+        'outer: loop {
+            if cur & LEAF == 0 && rays_in.count_ones() <= CLOSEST_SINGLE_MAX {
+                for j in Bits(rays_in) {
+                    let r = pre.get(p.rays, j);
+                    self.closest_from(cur, r, &mut best[j], &mut stack[sp..], single);
+                    tmax[j] = best[j].t;
+                }
+            } else if cur & LEAF == 0 {
+                // SAFETY: inner child indices were written by `collapse`.
+                let node = unsafe { self.nodes.get_unchecked(cur as usize) };
+                let mask = unsafe { node_test_closest_avx2(node, &p, &tmax, rays_in, &mut hits, &mut tn) };
+                if mask != 0 {
+                    self.prefetch_leaves(node, mask);
+                    // Far to near onto the stack, the nearest entered.
+                    let mut keys = [0u64; 8];
+                    let mut k = 0;
+                    for i in Bits(mask) {
+                        let key = (tn[i].max(0.0).to_bits() as u64) << 32 | i as u64;
+                        let mut q = k;
+                        while q > 0 && keys[q - 1] < key {
+                            keys[q] = keys[q - 1];
+                            q -= 1;
+                        }
+                        keys[q] = key;
+                        k += 1;
+                    }
+                    for &key in &keys[..k - 1] {
+                        let i = (key & 7) as usize;
+                        debug_assert!(sp < stack.len());
+                        // SAFETY: `stack_need` <= STACK_SIZE bounds the depth.
+                        unsafe {
+                            stack.get_unchecked_mut(sp).write(key & !0xffff_ffff | node.child[i] as u64);
+                            *masks.get_unchecked_mut(sp) = hits[i];
+                        }
+                        sp += 1;
+                    }
+                    let i = (keys[k - 1] & 7) as usize;
+                    (cur, rays_in) = (node.child[i], hits[i]);
+                    continue 'outer;
+                }
+            } else {
+                // (`leaf8` here measured worse than one by one; see
+                // `CLOSEST_SINGLE_MAX`.)
+                for j in Bits(rays_in) {
+                    self.leaf_closest(cur, pre.get(p.rays, j), &mut best[j]);
+                    tmax[j] = best[j].t;
+                }
+            }
+            loop {
+                if sp == 0 {
+                    break 'outer;
+                }
+                sp -= 1;
+                // SAFETY: entries below `sp` were written above.
+                let (k, m) = unsafe { (stack.get_unchecked(sp).assume_init(), *masks.get_unchecked(sp)) };
+                let t = f32::from_bits((k >> 32) as u32);
+                let mut live = 0;
+                for j in Bits(m) {
+                    live |= ((t <= tmax[j] * ROBUST_FAR) as u32) << j;
+                }
+                if live != 0 {
+                    (cur, rays_in) = (k as u32, live);
+                    break;
+                }
+            }
+        }
+        for (j, o) in out.iter_mut().enumerate() {
+            let b = &best[j];
+            *o = (b.prim != u32::MAX).then_some(Hit { t: b.t, prim: b.prim, uv: b.uv });
+        }
+    }
+
+    /// Front-to-back traversal of one ray through the subtree `root`,
+    /// updating `best` (the single-ray order: children sorted by entry
+    /// distance, nodes farther than the hit skipped when popped).
+    #[inline(always)]
+    fn closest_from(
+        &self,
+        root: u32,
+        r: &RayPre,
+        best: &mut Best,
+        stack: &mut [MaybeUninit<u64>],
+        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+    ) {
+        let mut sp = 0usize;
+        let mut cur = root;
+        let mut tn = [0.0f32; 8];
+        loop {
+            if cur & LEAF == 0 {
+                // SAFETY: inner child indices were written by `collapse`.
+                let node = unsafe { self.nodes.get_unchecked(cur as usize) };
+                let mut mask = test(node, r, best.t, &mut tn);
+                if mask != 0 {
+                    self.prefetch_leaves(node, mask);
+                    let i0 = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        cur = node.child[i0];
+                        continue;
+                    }
+                    let keys: [u64; 8] = std::array::from_fn(|i| {
+                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
+                    });
+                    let base = sp;
+                    // SAFETY: the caller's share of the stack bounds the
+                    // depth (7 per level below `root`).
+                    unsafe {
+                        stack.get_unchecked_mut(sp).write(keys[i0]);
+                        sp += 1;
+                        while mask != 0 {
+                            let i = mask.trailing_zeros() as usize;
+                            mask &= mask - 1;
+                            insert_sorted(stack, base, &mut sp, keys[i]);
+                        }
+                        sp -= 1;
+                        cur = stack.get_unchecked(sp).assume_init() as u32;
+                    }
+                    continue;
+                }
+            } else {
+                self.leaf_closest(cur, r, best);
+            }
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                // SAFETY: entries below `sp` were written above.
+                let k = unsafe { stack.get_unchecked(sp).assume_init() };
+                if f32::from_bits((k >> 32) as u32) <= best.t * ROBUST_FAR {
+                    cur = k as u32;
+                    break;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::scenes::bumpy_torus;
+    use crate::render::sampler::Sampler;
+
+    /// The per-ray closest-hit packets give every ray the single-ray hit
+    /// (t, prim, uv bits): rays of mixed signs and permutations, aimed at
+    /// vertices and edge midpoints, segments ending before and past the
+    /// surface, packets of every size.
+    #[test]
+    fn hybrid_closest_hits_match_single_rays() {
+        let prims = bumpy_torus(120, 60);
+        let w = WideBvh::build(&prims);
+        let mut s = Sampler::new(17, 0, 0, 0);
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * s.next_1d();
+        let mut rays = Vec::new();
+        for (k, win) in prims.windows(8).enumerate().step_by(29) {
+            let o = match k % 3 {
+                0 => Vec3::new(0.0, 2.2, 2.6),
+                1 => Vec3::new(1.0, 0.0, 0.0),
+                _ => Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0)),
+            };
+            for p in win {
+                let Primitive::Triangle(p) = *p else { unreachable!() };
+                rays.push(Ray::new(o, p[1] - o, 0.0, u(0.5, 1.5)));
+                rays.push(Ray::new(o, 0.5 * (p[1] + p[2]) - o, 0.0, f32::INFINITY));
+                let d = Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0));
+                rays.push(Ray::new(o, d, u(0.0, 0.1), if k % 2 == 0 { u(0.1, 4.0) } else { f32::INFINITY }));
+            }
+        }
+        let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.prim, h.uv.x.to_bits(), h.uv.y.to_bits()));
+        let mut hits = 0;
+        for n in [PACKET, 1, 3, 7, 13] {
+            for c in rays.chunks(n) {
+                let want: Vec<_> = c.iter().map(|r| key(&w.intersect(r))).collect();
+                let mut got = [None; PACKET];
+                w.intersect_scattered(c, &mut got[..c.len()]);
+                let got: Vec<_> = got[..c.len()].iter().map(key).collect();
+                assert_eq!(got, want, "{n} rays");
+                hits += want.iter().filter(|h| h.is_some()).count();
+            }
+        }
+        assert!(hits > rays.len() * 2, "rays should hit: {hits} of {}", 5 * rays.len());
+    }
+}
