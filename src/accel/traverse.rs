@@ -77,14 +77,22 @@ const EMPTY_NODE: Node8 = Node8 {
 };
 
 /// Four triangles in SoA: `p[vertex][axis][lane]`. Unused lanes hold NaN
-/// vertices, which the test rejects.
+/// vertices, which the test rejects. 160 bytes aligned to 32, so that every
+/// block lies in exactly three cache lines (aligned to 16, half of them
+/// straddled four) and [`WideBvh::prefetch_leaves`] needs three prefetches.
+/// With `tmax_incl` kept per ray (`leaf_closest_lim`): 4 interleaved rounds
+/// vs f20727e (`LOFT_BENCH_CPU=3`), ours/E1 camera A/B/C/T 0.81/0.81/0.90/
+/// 0.92 -> 0.87/0.89/1.01/1.04, bounce 0.75/0.79/0.80/0.86 -> 0.81/0.86/
+/// 0.87/0.94, shadow unchanged within noise (5 more rounds of A, B shadow).
 #[derive(Clone, Copy)]
-#[repr(C, align(16))]
+#[repr(C, align(32))]
 struct Tri4 {
     p: [[[f32; 4]; 3]; 3],
     /// Caller-order primitive index per lane.
     ids: [u32; 4],
 }
+
+const _: () = assert!(std::mem::size_of::<Tri4>() == 160);
 
 impl Tri4 {
     fn vertices(&self, lane: usize) -> [Vec3; 3] {
@@ -338,6 +346,7 @@ impl WideBvh {
         for ray in rays {
             let r = RayPre::new(ray);
             let mut best = Best { t: ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
+            let mut lim = best.tmax_incl();
             let mut stack: Vec<(f32, u32)> = vec![(0.0, 0)];
             while let Some((tn0, cur)) = stack.pop() {
                 if tn0 > best.t * ROBUST_FAR {
@@ -359,7 +368,7 @@ impl WideBvh {
                 } else {
                     c[1] += 1;
                     c[2] += self.leaf_ranges(cur).1 as u64;
-                    self.leaf_closest(cur, &r, &mut best);
+                    self.leaf_closest_lim(cur, &r, &mut best, &mut lim);
                 }
             }
         }
@@ -780,6 +789,7 @@ impl WideBvh {
         let mut sp = 0usize;
         let mut cur = 0u32;
         let mut tn = [0.0f32; 8];
+        let mut lim = best.tmax_incl();
         loop {
             if cur & LEAF == 0 {
                 // SAFETY: inner child indices were written by `collapse`.
@@ -843,7 +853,7 @@ impl WideBvh {
                     continue;
                 }
             } else {
-                self.leaf_closest(cur, r, best);
+                self.leaf_closest_lim(cur, r, best, &mut lim);
             }
             // Pop the next node still nearer than the closest hit.
             loop {
@@ -915,7 +925,7 @@ impl WideBvh {
     /// Prefetches the first triangle block of every triangle leaf among
     /// the children in `mask`, so that the cache misses of the leaves a ray
     /// enters overlap instead of coming one after another when it gets
-    /// there (a leaf block is 160 bytes: three or four cache lines).
+    /// there (a leaf block is 160 bytes aligned to 32: three cache lines).
     /// Prefetching the entered inner children too (four lines each) lost
     /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
     /// -13..+4%, C camera -11..-13%).
@@ -932,7 +942,6 @@ impl WideBvh {
                     _mm_prefetch::<_MM_HINT_T0>(p);
                     _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(64));
                     _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(128));
-                    _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(159));
                 }
             }
         }
@@ -953,21 +962,32 @@ impl WideBvh {
         }
     }
 
+    /// The closest hit in leaf `leaf`, into `best` (the packets' entry).
     #[inline(always)]
     fn leaf_closest(&self, leaf: u32, r: &RayPre, best: &mut Best) {
+        let mut lim = best.tmax_incl();
+        self.leaf_closest_lim(leaf, r, best, &mut lim);
+    }
+
+    /// [`WideBvh::leaf_closest`] where `lim` is
+    /// `best.tmax_incl()`, kept by the caller across leaves and updated
+    /// here when `best` changes (instead of recomputed per block).
+    #[inline(always)]
+    fn leaf_closest_lim(&self, leaf: u32, r: &RayPre, best: &mut Best, lim: &mut f32) {
         let (ts, tc, os, oc) = self.leaf_ranges(leaf);
         // SAFETY: `collapse` wrote the leaf ranges into `tris` and `others`.
         let (tris, others) =
             unsafe { (self.tris.get_unchecked(ts..ts + tc), self.others.get_unchecked(os..os + oc)) };
         for b in tris {
-            tri4_closest(b, r, best);
+            tri4_closest(b, r, best, lim);
         }
         for (p, id) in others {
-            let ray = Ray { tmax: best.tmax_incl(), ..r.ray };
+            let ray = Ray { tmax: *lim, ..r.ray };
             if let Some((t, uv)) = p.intersect(&ray, &r.shear, &self.patches)
                 && best.beaten_by(t, *id)
             {
                 *best = Best { t, prim: *id, uv };
+                *lim = best.tmax_incl();
             }
         }
     }
@@ -1167,14 +1187,17 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
 }
 
 #[inline(always)]
-fn tri4_closest(b: &Tri4, r: &RayPre, best: &mut Best) {
-    let (mut mask, t, b1, b2, mut zmask) = tri4_lanes(b, r, best.tmax_incl());
-    while mask != 0 {
-        let i = mask.trailing_zeros() as usize;
-        mask &= mask - 1;
-        if best.beaten_by(t[i], b.ids[i]) {
-            *best = Best { t: t[i], prim: b.ids[i], uv: Vec2::new(b1[i], b2[i]) };
+fn tri4_closest(b: &Tri4, r: &RayPre, best: &mut Best, lim: &mut f32) {
+    let (mut mask, t, b1, b2, mut zmask) = tri4_lanes(b, r, *lim);
+    if mask != 0 {
+        while mask != 0 {
+            let i = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            if best.beaten_by(t[i], b.ids[i]) {
+                *best = Best { t: t[i], prim: b.ids[i], uv: Vec2::new(b1[i], b2[i]) };
+            }
         }
+        *lim = best.tmax_incl();
     }
     while zmask != 0 {
         let i = zmask.trailing_zeros() as usize;
@@ -1182,11 +1205,12 @@ fn tri4_closest(b: &Tri4, r: &RayPre, best: &mut Best) {
         if b.ids[i] == u32::MAX {
             continue;
         }
-        let ray = Ray { tmax: best.tmax_incl(), ..r.ray };
+        let ray = Ray { tmax: *lim, ..r.ray };
         if let Some((t, uv)) = intersect_triangle(&ray, &r.shear, &b.vertices(i))
             && best.beaten_by(t, b.ids[i])
         {
             *best = Best { t, prim: b.ids[i], uv };
+            *lim = best.tmax_incl();
         }
     }
 }
