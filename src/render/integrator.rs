@@ -11,7 +11,7 @@
 //! rays each in a loop of its own over the live paths (`trace_batch`).
 
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -586,7 +586,10 @@ fn filter_eval(f: &Rfilter, x: f32) -> f32 {
     }
 }
 
-/// Accumulation buffers of one tile, padded by the filter radius.
+/// Accumulation buffers of one tile, padded by the filter radius. Aligned
+/// to 128 bytes (two cache lines) so that the counters of tiles rendered
+/// at once on two threads never share a line.
+#[repr(align(128))]
 struct TileAcc {
     /// The tile's own pixels.
     px0: u32,
@@ -609,6 +612,8 @@ struct TileAcc {
     normal: Vec<Vec3>,
     depth: Vec<f32>,
     stats: RenderStats,
+    /// Passes accumulated so far ([`run_passes`]).
+    passes: u32,
 }
 
 /// Receives the image so far at a checkpoint.
@@ -667,44 +672,125 @@ fn render_on(
         .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
         .map(|(tx, ty)| TileAcc::new(job, tx, ty, pad))
         .collect();
-    // Per thread, for the whole render: `for_each_init` would build them
+    // Per worker, for the whole render: `for_each_init` would build them
     // per rayon job (about twice per pass and thread), regrowing every
     // batch buffer (~0.4 MB) by reallocation and copies each time.
     let diffuse_rho = diffuse_rhos(world, lanes);
-    let scratch: Vec<Mutex<TileScratch>> = (0..rayon::current_num_threads().max(1))
+    let mut scratch: Vec<TileScratch> = (0..rayon::current_num_threads().max(1))
         .map(|_| {
             let batch = Batch { diffuse_rho: diffuse_rho.clone(), ..Default::default() };
-            Mutex::new(TileScratch { batch, ..Default::default() })
+            TileScratch { batch, ..Default::default() }
         })
         .collect();
-    let mut spp_done = 0;
+    let passes = pass_ranges(job.spp);
+    let mut passes_done = 0;
     let mut last_checkpoint = Instant::now();
-    for (s0, s1) in pass_ranges(job.spp) {
-        if control.cancel.load(Ordering::Relaxed) {
+    // Runs of passes without a barrier between them: a run ends at the
+    // first pass boundary where the render is cancelled or a checkpoint is
+    // due, and every tile has then taken the same passes.
+    while passes_done < passes.len() {
+        let done = run_passes(
+            &mut tiles,
+            &mut scratch,
+            &passes[passes_done..],
+            control,
+            &|| control.checkpoint.is_some_and(|(every, _)| last_checkpoint.elapsed() >= every),
+            &|scratch, acc, (s0, s1)| {
+                let tile = Tile { world, job, generator: &generator, s0, s1 };
+                render_tile_dispatch(avx2, &tile, acc, scratch);
+            },
+        );
+        passes_done += done;
+        if done == 0 || control.cancel.load(Ordering::Relaxed) {
             break;
         }
-        tiles.par_iter_mut().for_each(|acc| {
-            // This thread's buffers (never contended: one per thread). The
-            // index is only unique while no rayon work nests inside
-            // `render_tile`: a thread blocked in a nested join could run
-            // another tile here and find its own buffers locked (deadlock).
-            // `render_tile` and everything it calls must stay sequential.
-            let k = rayon::current_thread_index().unwrap_or(0) % scratch.len();
-            let mut scratch = scratch[k].lock().unwrap_or_else(|e| e.into_inner());
-            let tile = Tile { world, job, generator: &generator, s0, s1 };
-            render_tile_dispatch(avx2, &tile, acc, &mut scratch);
-            (control.progress)(((acc.px1 - acc.px0) * (acc.py1 - acc.py0) * (s1 - s0)) as u64);
-        });
-        spp_done = s1;
         if let Some((every, write)) = control.checkpoint
             && last_checkpoint.elapsed() >= every
-            && s1 < job.spp
+            && passes_done < passes.len()
         {
-            write(&assemble(&tiles, job, spp_done).0);
+            write(&assemble(&tiles, job, passes[passes_done - 1].1).0);
             last_checkpoint = Instant::now();
         }
     }
+    let spp_done = if passes_done > 0 { passes[passes_done - 1].1 } else { 0 };
     assemble(&tiles, job, spp_done)
+}
+
+/// Renders samples `s0..s1` of a tile into its buffers ([`run_passes`]).
+type RenderJobFn<'a> = dyn Fn(&mut TileScratch, &mut TileAcc, (u32, u32)) + Sync + 'a;
+
+/// Renders `passes` (sample ranges, in order) of every tile on all the
+/// pool's threads, one worker with its own buffers per thread, and returns
+/// how many passes every tile took. Jobs (pass, tile) are handed out in
+/// pass-major order from one counter, with no barrier between passes: a
+/// thread that finishes its last tile of a pass goes on to the next pass
+/// instead of waiting for the others (16 barriers per render before, each
+/// idling one thread for the rest of the other's last tile, and for a whole
+/// time slice when the other is descheduled on a loaded machine). A tile's
+/// passes still run one after another in order (a job whose tile has not
+/// finished its previous pass waits for it), so every tile accumulates the
+/// same samples in the same order as with barriers: same bits.
+///
+/// New passes stop being handed out at the first pass boundary where
+/// `control.cancel` is set or (past the first pass) `pause()` is true; the
+/// pass in flight is finished, so every tile holds whole passes.
+fn run_passes(
+    tiles: &mut [TileAcc],
+    scratch: &mut [TileScratch],
+    passes: &[(u32, u32)],
+    control: &RenderControl,
+    pause: &(dyn Fn() -> bool + Sync),
+    render_job: &RenderJobFn,
+) -> usize {
+    let num_tiles = tiles.len();
+    let num_jobs = passes.len() * num_tiles;
+    if num_tiles == 0 {
+        return if control.cancel.load(Ordering::Relaxed) { 0 } else { passes.len() };
+    }
+    let first = tiles.iter().map(|t| t.passes).min().unwrap_or(0);
+    debug_assert!(tiles.iter().all(|t| t.passes == first), "tiles start at one pass");
+    let cells: Vec<Mutex<&mut TileAcc>> = tiles.iter_mut().map(Mutex::new).collect();
+    let next_job = AtomicUsize::new(0);
+    // The next job, or `None` at the end or at a boundary where we stop.
+    let claim = || {
+        let mut i = next_job.load(Ordering::Relaxed);
+        loop {
+            if i == num_jobs
+                || (i.is_multiple_of(num_tiles)
+                    && (control.cancel.load(Ordering::Relaxed) || (i > 0 && pause())))
+            {
+                return None;
+            }
+            match next_job.compare_exchange_weak(i, i + 1, Ordering::Relaxed, Ordering::Relaxed) {
+                Ok(_) => return Some(i),
+                Err(now) => i = now,
+            }
+        }
+    };
+    scratch.par_iter_mut().for_each(|scratch| {
+        while let Some(i) = claim() {
+            let (pass, t) = (i / num_tiles, i % num_tiles);
+            // The tile's previous pass may still be running on another
+            // thread (only if this one went through all other tiles since).
+            let mut acc = loop {
+                let acc = cells[t].lock().unwrap_or_else(|e| e.into_inner());
+                if acc.passes == first + pass as u32 {
+                    break acc;
+                }
+                drop(acc);
+                std::thread::yield_now();
+            };
+            let range = passes[pass];
+            render_job(scratch, &mut acc, range);
+            acc.passes += 1;
+            let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
+            drop(acc);
+            (control.progress)((pixels * (range.1 - range.0)) as u64);
+        }
+    });
+    let claimed = next_job.load(Ordering::Relaxed);
+    debug_assert!(claimed.is_multiple_of(num_tiles) || claimed == num_jobs);
+    claimed / num_tiles
 }
 
 /// Merges tile buffers in tile order (deterministic) into a film.
@@ -829,6 +915,7 @@ impl TileAcc {
             normal: vec![Vec3::ZERO; m],
             depth: vec![0.0; m],
             stats: RenderStats::default(),
+            passes: 0,
         }
     }
 }
@@ -1015,6 +1102,117 @@ fn accumulate(acc: &mut TileAcc, filter: Rfilter, px: u32, py: u32, pos: Vec2, r
 mod tests {
     use super::*;
     use crate::scene::xml::load_scene;
+
+    /// The Cornell box at `resx`×`resy` and `spp`, with its world.
+    fn cornell(resx: u32, resy: u32, spp: u32) -> (crate::scene::Scene, World) {
+        let defines =
+            [("resx", resx), ("resy", resy), ("spp", spp)].map(|(k, v)| (k.to_string(), v.to_string()));
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.xml");
+        let scene = load_scene(&path, &defines).unwrap();
+        let world = World::build(&scene);
+        (scene, world)
+    }
+
+    fn job_of(scene: &crate::scene::Scene, spp: u32) -> RenderJob<'_> {
+        RenderJob {
+            camera: &scene.camera,
+            film: &scene.film,
+            integrator: &scene.integrator,
+            spp,
+            seed: scene.sampler.seed,
+            aovs: Aovs { albedo: true, normal: true, depth: true, variance: true },
+        }
+    }
+
+    fn film_bits(f: &Film) -> Vec<u32> {
+        let mut v: Vec<u32> = f.rgb.iter().flat_map(|c| c.to_array()).map(f32::to_bits).collect();
+        v.extend(f.alpha.iter().map(|a| a.to_bits()));
+        v.extend(f.layers.iter().flat_map(|l| l.data.iter().map(|x| x.to_bits())));
+        v
+    }
+
+    fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+        rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
+    }
+
+    /// Passes run without barriers give the bits of one thread at 2 and 3
+    /// threads, also with fewer tiles than threads (one tile: every job
+    /// waits for the tile's previous pass on the other thread) and with
+    /// partial tiles.
+    #[test]
+    fn barrier_free_passes_match_one_thread() {
+        for (resx, resy) in [(16, 16), (24, 16), (40, 40)] {
+            let (scene, world) = cornell(resx, resy, 20);
+            let job = job_of(&scene, 20);
+            let one = in_pool(1, || render(&world, &job, &RenderControl::none()));
+            for threads in [2, 3] {
+                let many = in_pool(threads, || render(&world, &job, &RenderControl::none()));
+                assert_eq!(one.1, many.1, "{resx}x{resy}, {threads} threads: stats");
+                assert_eq!(many.0.spp, 20);
+                assert!(film_bits(&one.0) == film_bits(&many.0), "{resx}x{resy}, {threads} threads: image");
+            }
+        }
+    }
+
+    /// Cancelling mid-pass (from the progress callback, after `k` jobs)
+    /// stops after whole passes: the film holds the same spp in every
+    /// pixel, and its bits are those of an uncancelled render of that spp
+    /// (box filter: each sample only adds to its own pixel, in order).
+    #[test]
+    fn cancel_stops_after_whole_passes() {
+        let (scene, world) = cornell(40, 24, 32);
+        let pixels = 40 * 24;
+        // 6 tiles, 16 passes of 2 spp.
+        for (threads, k) in [(1, 1), (2, 1), (2, 7), (2, 20), (3, 5)] {
+            let cancel = AtomicBool::new(false);
+            let jobs = AtomicUsize::new(0);
+            let progress = |_| {
+                if jobs.fetch_add(1, Ordering::SeqCst) + 1 >= k {
+                    cancel.store(true, Ordering::SeqCst);
+                }
+            };
+            let control = RenderControl { progress: &progress, cancel: &cancel, checkpoint: None };
+            let job = job_of(&scene, 32);
+            let (film, stats) = in_pool(threads, || render(&world, &job, &control));
+            assert!(film.spp > 0 && film.spp < 32 && film.spp % 2 == 0, "{threads}/{k}: spp {}", film.spp);
+            assert!(film.spp as usize >= 2 * k.div_ceil(6), "{threads}/{k}: spp {}", film.spp);
+            assert_eq!(stats.samples, pixels * film.spp as u64, "{threads}/{k}: whole passes");
+            let whole = in_pool(1, || render(&world, &job_of(&scene, film.spp), &RenderControl::none()));
+            assert_eq!(stats, whole.1, "{threads}/{k}: stats");
+            assert!(film_bits(&film) == film_bits(&whole.0), "{threads}/{k}: image");
+        }
+        // Cancelled before the start: nothing rendered.
+        let cancel = AtomicBool::new(true);
+        let control = RenderControl { progress: &|_| {}, cancel: &cancel, checkpoint: None };
+        let (film, stats) = in_pool(2, || render(&world, &job_of(&scene, 32), &control));
+        assert_eq!((film.spp, stats.samples), (0, 0));
+    }
+
+    /// Checkpoints (due after every pass) see whole passes, in increasing
+    /// spp, each the image of an uncancelled render of its spp, never the
+    /// last pass; the final image is unchanged by them.
+    #[test]
+    fn checkpoints_see_whole_passes() {
+        let (scene, world) = cornell(40, 24, 16);
+        let job = job_of(&scene, 16);
+        let plain = in_pool(1, || render(&world, &job, &RenderControl::none()));
+        let seen = Mutex::new(Vec::new());
+        let write = |f: &Film| seen.lock().unwrap().push((f.spp, film_bits(f)));
+        let control = RenderControl {
+            progress: &|_| {},
+            cancel: &AtomicBool::new(false),
+            checkpoint: Some((Duration::ZERO, &write)),
+        };
+        let (film, stats) = in_pool(2, || render(&world, &job, &control));
+        assert_eq!(stats, plain.1);
+        assert!(film_bits(&film) == film_bits(&plain.0), "checkpoints changed the image");
+        let seen = seen.into_inner().unwrap();
+        assert_eq!(seen.iter().map(|s| s.0).collect::<Vec<_>>(), (1..16).collect::<Vec<_>>());
+        for (spp, bits) in &seen[..3] {
+            let whole = in_pool(1, || render(&world, &job_of(&scene, *spp), &RenderControl::none()));
+            assert!(*bits == film_bits(&whole.0), "checkpoint at {spp} spp");
+        }
+    }
 
     /// The AVX2 copy of the tile code and the portable one give the same
     /// bits (every BSDF of the materials scene, the Cornell box's lights),
