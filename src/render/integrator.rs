@@ -979,6 +979,7 @@ fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
     let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
     let per_batch = (MAX_BATCH / pixels.max(1)).max(1);
     let TileScratch { batch, results, positions, block_index, block_pixels } = scratch;
+    let radiance_only = matches!(job.film.rfilter, Rfilter::Box) && job.aovs == Aovs::default();
     // Pixel (row-major in the tile) → its place in block order.
     let tw = acc.px1 - acc.px0;
     block_index.clear();
@@ -1034,13 +1035,21 @@ fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
                         prev_delta: false,
                         si: NO_INTERACTION,
                     });
-                    positions.push(Vec2::new(pos[0][i], pos[1][i]));
+                    // Film positions are only read by `accumulate` (-0.5%
+                    // instructions without them: 93.65 -> 93.12 M).
+                    if !radiance_only {
+                        positions.push(Vec2::new(pos[0][i], pos[1][i]));
+                    }
                 }
             }
         }
         trace_batch(world, job.integrator, job.aovs.albedo, batch, results, &mut acc.stats.rays);
         // Accumulate in pixel order, samples in order within a pixel (the
         // order is fixed per tile, so the image does not depend on threads).
+        if radiance_only {
+            accumulate_box(acc, block_index, results, b1 - b0);
+            continue;
+        }
         for py in acc.py0..acc.py1 {
             for px in acc.px0..acc.px1 {
                 let k = block_index[((py - acc.py0) * tw + (px - acc.px0)) as usize];
@@ -1051,6 +1060,39 @@ fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
             }
         }
     }
+}
+
+/// [`accumulate`] of `spp` samples per pixel (`results` in batch order,
+/// see [`render_tile`]) for a box filter and no AOVs: each sample adds
+/// only to its own pixel's radiance, alpha and weight, so those three are
+/// summed in registers, in the same order (same bits), and the own-pixel
+/// statistics that only AOVs read are skipped. (-2.2% instructions on the
+/// 32² callgrind run: 95.80 -> 93.65 M.)
+fn accumulate_box(acc: &mut TileAcc, block_index: &[u32], results: &[SampleResult], spp: u32) {
+    let pixels = (acc.px1 - acc.px0) * (acc.py1 - acc.py0);
+    let tw = acc.px1 - acc.px0;
+    let mut nonfinite = 0;
+    for py in acc.py0..acc.py1 {
+        for px in acc.px0..acc.px1 {
+            let k = block_index[((py - acc.py0) * tw + (px - acc.px0)) as usize];
+            let i = ((py as i64 - acc.y0) * acc.w + (px as i64 - acc.x0)) as usize;
+            let (mut rgb, mut alpha, mut weight) = (acc.rgb[i], acc.alpha[i], acc.weight[i]);
+            for s in 0..spp {
+                let r = &results[(s * pixels + k) as usize];
+                let mut l = r.l;
+                if !l.is_finite() {
+                    nonfinite += 1;
+                    l = Vec3::ZERO;
+                }
+                rgb += l;
+                alpha += r.alpha;
+                weight += 1.0;
+            }
+            (acc.rgb[i], acc.alpha[i], acc.weight[i]) = (rgb, alpha, weight);
+        }
+    }
+    acc.stats.samples += u64::from(pixels * spp);
+    acc.stats.nonfinite += nonfinite;
 }
 
 /// Adds one sample at film position `pos` of pixel (`px`, `py`).
@@ -1151,6 +1193,37 @@ mod tests {
                 assert_eq!(many.0.spp, 20);
                 assert!(film_bits(&one.0) == film_bits(&many.0), "{resx}x{resy}, {threads} threads: image");
             }
+        }
+    }
+
+    /// The box-filter, AOV-free accumulation gives the radiance, alpha and
+    /// counters of the general one (all AOVs on), also for samples whose
+    /// radiance is not finite (a NaN reflectance on the back wall).
+    #[test]
+    fn radiance_only_accumulation_matches_general_one() {
+        let (scene, mut world) = cornell(24, 16, 6);
+        for nan in [false, true] {
+            if nan {
+                for b in &mut world.bsdfs {
+                    if let Bsdf::Diffuse { reflectance: Texture::Constant(rho) } = b {
+                        *rho = Vec3::new(f32::NAN, rho.y, rho.z);
+                        break;
+                    }
+                }
+            }
+            let job = job_of(&scene, 6);
+            let plain = RenderJob { aovs: Aovs::default(), ..job };
+            let general = render_on(&world, &job, &RenderControl::none(), has_avx2(), true);
+            let fast = render_on(&world, &plain, &RenderControl::none(), has_avx2(), true);
+            assert_eq!(general.1, fast.1, "nan {nan}: stats");
+            assert_eq!(general.1.nonfinite > 0, nan, "nan {nan}: non-finite samples");
+            assert!(fast.0.layers.is_empty());
+            let bits = |f: &Film| {
+                let mut v: Vec<u32> = f.rgb.iter().flat_map(|c| c.to_array()).map(f32::to_bits).collect();
+                v.extend(f.alpha.iter().map(|a| a.to_bits()));
+                v
+            };
+            assert!(bits(&general.0) == bits(&fast.0), "nan {nan}: image");
         }
     }
 
