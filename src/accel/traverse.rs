@@ -752,7 +752,7 @@ impl WideBvh {
         test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
     ) -> Option<Hit> {
         let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| self.closest_generic(r, &mut best, stack, test));
+        self.with_stack(|stack| self.closest_generic(0, r, &mut best, stack, test));
         (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
     }
 
@@ -776,18 +776,21 @@ impl WideBvh {
         f(stack)
     }
 
-    /// Front-to-back traversal. Stack entries are `tnear bits << 32 | node`;
-    /// nodes farther than the current hit are skipped when popped.
+    /// Front-to-back traversal of the subtree `root` (0: the whole tree; the
+    /// per-ray packets finish subtrees with it). Stack entries are
+    /// `tnear bits << 32 | node`; nodes farther than the current hit are
+    /// skipped when popped.
     #[inline(always)]
     fn closest_generic(
         &self,
+        root: u32,
         r: &RayPre,
         best: &mut Best,
         stack: &mut [MaybeUninit<u64>],
         test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
     ) {
         let mut sp = 0usize;
-        let mut cur = 0u32;
+        let mut cur = root;
         let mut tn = [0.0f32; 8];
         let mut lim = best.tmax_incl();
         loop {

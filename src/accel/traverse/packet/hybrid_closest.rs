@@ -138,7 +138,7 @@ impl WideBvh {
             if cur & LEAF == 0 && rays_in.count_ones() <= CLOSEST_SINGLE_MAX {
                 for j in Bits(rays_in) {
                     let r = pre.get(p.rays, j);
-                    self.closest_from(cur, r, &mut best[j], &mut stack[sp..], single);
+                    self.closest_generic(cur, r, &mut best[j], &mut stack[sp..], single);
                     tmax[j] = best[j].t;
                 }
             } else if cur & LEAF == 0 {
@@ -203,71 +203,6 @@ impl WideBvh {
         for (j, o) in out.iter_mut().enumerate() {
             let b = &best[j];
             *o = (b.prim != u32::MAX).then_some(Hit { t: b.t, prim: b.prim, uv: b.uv });
-        }
-    }
-
-    /// Front-to-back traversal of one ray through the subtree `root`,
-    /// updating `best` (the single-ray order: children sorted by entry
-    /// distance, nodes farther than the hit skipped when popped).
-    #[inline(always)]
-    fn closest_from(
-        &self,
-        root: u32,
-        r: &RayPre,
-        best: &mut Best,
-        stack: &mut [MaybeUninit<u64>],
-        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
-    ) {
-        let mut sp = 0usize;
-        let mut cur = root;
-        let mut tn = [0.0f32; 8];
-        loop {
-            if cur & LEAF == 0 {
-                // SAFETY: inner child indices were written by `collapse`.
-                let node = unsafe { self.nodes.get_unchecked(cur as usize) };
-                let mut mask = test(node, r, best.t, &mut tn);
-                if mask != 0 {
-                    self.prefetch_leaves(node, mask);
-                    let i0 = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if mask == 0 {
-                        cur = node.child[i0];
-                        continue;
-                    }
-                    let keys: [u64; 8] = std::array::from_fn(|i| {
-                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
-                    });
-                    let base = sp;
-                    // SAFETY: the caller's share of the stack bounds the
-                    // depth (7 per level below `root`).
-                    unsafe {
-                        stack.get_unchecked_mut(sp).write(keys[i0]);
-                        sp += 1;
-                        while mask != 0 {
-                            let i = mask.trailing_zeros() as usize;
-                            mask &= mask - 1;
-                            insert_sorted(stack, base, &mut sp, keys[i]);
-                        }
-                        sp -= 1;
-                        cur = stack.get_unchecked(sp).assume_init() as u32;
-                    }
-                    continue;
-                }
-            } else {
-                self.leaf_closest(cur, r, best);
-            }
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                // SAFETY: entries below `sp` were written above.
-                let k = unsafe { stack.get_unchecked(sp).assume_init() };
-                if f32::from_bits((k >> 32) as u32) <= best.t * ROBUST_FAR {
-                    cur = k as u32;
-                    break;
-                }
-            }
         }
     }
 }
