@@ -603,6 +603,13 @@ impl WideBvh {
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
         let mut kids = Vec::with_capacity(W);
+        // Leaves get their block ranges here and their blocks after the walk,
+        // so `tris` is allocated once at its final size: `Tri4` is aligned
+        // to 32, and over-aligned vectors grow by allocate-copy-free (no
+        // in-place `realloc`), which held two copies at the peak (the
+        // 1000-instance stress render went 7% over its memory estimate).
+        let mut leaves: Vec<(usize, usize)> = Vec::new();
+        let mut blocks = 0usize;
         while let Some((id, slot, depth)) = work.pop() {
             depth_max = depth_max.max(depth);
             kids.clear();
@@ -631,7 +638,8 @@ impl WideBvh {
                         u8::MAX => subtree_prims(nodes, c),
                         k => k as usize,
                     };
-                    self.add_leaf(&order[start..start + count], prims)
+                    leaves.push((start, count));
+                    self.add_leaf(&order[start..start + count], prims, &mut blocks)
                 } else {
                     let child_slot = self.nodes.len();
                     self.nodes.push(EMPTY_NODE);
@@ -646,38 +654,30 @@ impl WideBvh {
                 .fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
             self.nodes[slot] = wide;
         }
+        self.tris = Vec::with_capacity(blocks);
+        for (start, count) in leaves {
+            self.fill_leaf(&order[start..start + count], prims);
+        }
+        debug_assert_eq!(self.tris.len(), blocks);
         self.stack_need = 7 * depth_max + 1;
         assert!(self.nodes.len() < 1 << 28, "packet leaf keys need node indices below 2^28");
     }
 
-    fn add_leaf(&mut self, ids: &[u32], prims: &[Primitive]) -> u32 {
-        let tri_start = self.tris.len();
+    /// The leaf code of primitives `ids`: its other primitives are stored,
+    /// its triangles get the next `ceil(n / 4)` block slots from `blocks`
+    /// (written by [`WideBvh::fill_leaf`], in the same leaf order).
+    fn add_leaf(&mut self, ids: &[u32], prims: &[Primitive], blocks: &mut usize) -> u32 {
+        let tri_start = *blocks;
         let other_start = self.others.len();
-        let mut block = Tri4 { p: [[[f32::NAN; 4]; 3]; 3], ids: [u32::MAX; 4] };
-        let mut lane = 0;
+        let mut triangles = 0usize;
         for &id in ids {
             match prims[id as usize] {
-                Primitive::Triangle(p) => {
-                    for (k, v) in p.iter().enumerate() {
-                        for a in 0..3 {
-                            block.p[k][a][lane] = v[a];
-                        }
-                    }
-                    block.ids[lane] = id;
-                    lane += 1;
-                    if lane == 4 {
-                        self.tris.push(block);
-                        block = Tri4 { p: [[[f32::NAN; 4]; 3]; 3], ids: [u32::MAX; 4] };
-                        lane = 0;
-                    }
-                }
+                Primitive::Triangle(_) => triangles += 1,
                 other => self.others.push((other, id)),
             }
         }
-        if lane > 0 {
-            self.tris.push(block);
-        }
-        let tri_count = self.tris.len() - tri_start;
+        *blocks += triangles.div_ceil(4);
+        let tri_count = *blocks - tri_start;
         let other_count = self.others.len() - other_start;
         if other_count == 0
             && (1..=MAX_TRI_BLOCKS).contains(&tri_count)
@@ -694,6 +694,33 @@ impl WideBvh {
                 other_count: other_count as u32,
             });
             LEAF | MIXED | m as u32
+        }
+    }
+
+    /// Appends the triangle blocks of leaf `ids` to `tris`, 4 triangles per
+    /// block in `ids` order (NaN vertices in unused lanes).
+    fn fill_leaf(&mut self, ids: &[u32], prims: &[Primitive]) {
+        let empty = Tri4 { p: [[[f32::NAN; 4]; 3]; 3], ids: [u32::MAX; 4] };
+        let mut block = empty;
+        let mut lane = 0;
+        for &id in ids {
+            if let Primitive::Triangle(p) = prims[id as usize] {
+                for (k, v) in p.iter().enumerate() {
+                    for a in 0..3 {
+                        block.p[k][a][lane] = v[a];
+                    }
+                }
+                block.ids[lane] = id;
+                lane += 1;
+                if lane == 4 {
+                    self.tris.push(block);
+                    block = empty;
+                    lane = 0;
+                }
+            }
+        }
+        if lane > 0 {
+            self.tris.push(block);
         }
     }
 
