@@ -129,18 +129,7 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
                 ([ld(&p.o[0]), ld(&p.o[1]), ld(&p.o[2])], [ld(&p.rdir[0]), ld(&p.rdir[1]), ld(&p.rdir[2])]);
             let (tmin, tmax) = (ld(&p.tmin), ld(&l.tmax));
             for i in Bits(valid) {
-                let slab = |a: usize| {
-                    let lo = _mm256_set1_ps(*rows.add(16 * a + i));
-                    let hi = _mm256_set1_ps(*rows.add(16 * a + 8 + i));
-                    let lo = _mm256_mul_ps(_mm256_sub_ps(lo, o[a]), r[a]);
-                    let hi = _mm256_mul_ps(_mm256_sub_ps(hi, o[a]), r[a]);
-                    (_mm256_min_ps(lo, hi), _mm256_max_ps(lo, hi))
-                };
-                let (nx, fx) = slab(0);
-                let (ny, fy) = slab(1);
-                let (nz, fz) = slab(2);
-                let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, tmin));
-                let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, tmax));
+                let (t0, t1) = slabs8(rows, i, &o, &r, tmin, tmax);
                 let m = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, far))) as u32;
                 hits[i] |= (m & lm) << (8 * h);
             }
@@ -150,6 +139,44 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
             any |= ((m != 0) as u32) << i;
         }
         any
+    }
+}
+
+/// Entry and exit distances (`t0`, `t1`) of 8 rays (rows `o`, `r`, `tmin`,
+/// `tmax`) through child box `i` of the node whose bounds rows start at
+/// `rows` (a non-empty box): the per-axis near and far products as the
+/// `min` and `max` of the two planes' (see [`node_test_avx2`]). Shared by
+/// the occlusion and the closest-hit per-ray packets.
+///
+/// # Safety
+/// AVX2; `rows` points at a `Node8`'s bounds (6 rows of 8 floats).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) unsafe fn slabs8(
+    rows: *const f32,
+    i: usize,
+    o: &[std::arch::x86_64::__m256; 3],
+    r: &[std::arch::x86_64::__m256; 3],
+    tmin: std::arch::x86_64::__m256,
+    tmax: std::arch::x86_64::__m256,
+) -> (std::arch::x86_64::__m256, std::arch::x86_64::__m256) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's contract; `i < 8`.
+    unsafe {
+        let slab = |a: usize| {
+            let lo = _mm256_set1_ps(*rows.add(16 * a + i));
+            let hi = _mm256_set1_ps(*rows.add(16 * a + 8 + i));
+            let lo = _mm256_mul_ps(_mm256_sub_ps(lo, o[a]), r[a]);
+            let hi = _mm256_mul_ps(_mm256_sub_ps(hi, o[a]), r[a]);
+            (_mm256_min_ps(lo, hi), _mm256_max_ps(lo, hi))
+        };
+        let (nx, fx) = slab(0);
+        let (ny, fy) = slab(1);
+        let (nz, fz) = slab(2);
+        let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, tmin));
+        let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, tmax));
+        (t0, t1)
     }
 }
 

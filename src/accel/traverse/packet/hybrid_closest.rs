@@ -50,18 +50,7 @@ unsafe fn node_test_closest_avx2(
                 ([ld(&p.o[0]), ld(&p.o[1]), ld(&p.o[2])], [ld(&p.rdir[0]), ld(&p.rdir[1]), ld(&p.rdir[2])]);
             let (tmin, tm) = (ld(&p.tmin), ld(tmax));
             for i in Bits(valid) {
-                let slab = |a: usize| {
-                    let lo = _mm256_set1_ps(*rows.add(16 * a + i));
-                    let hi = _mm256_set1_ps(*rows.add(16 * a + 8 + i));
-                    let lo = _mm256_mul_ps(_mm256_sub_ps(lo, o[a]), r[a]);
-                    let hi = _mm256_mul_ps(_mm256_sub_ps(hi, o[a]), r[a]);
-                    (_mm256_min_ps(lo, hi), _mm256_max_ps(lo, hi))
-                };
-                let (nx, fx) = slab(0);
-                let (ny, fy) = slab(1);
-                let (nz, fz) = slab(2);
-                let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, tmin));
-                let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, tm));
+                let (t0, t1) = hybrid::slabs8(rows, i, &o, &r, tmin, tm);
                 let c = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, far)), livev);
                 let m = _mm256_movemask_ps(c) as u32;
                 if m == 0 {
