@@ -112,11 +112,7 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
     // 64-byte aligned and each bounds row is 8 floats; AVX2 is enabled.
     unsafe {
         let rows = n.bounds.as_ptr() as *const f32;
-        // Empty child lanes (inverted boxes) are missed by every ray.
-        let valid = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(
-            _mm256_load_ps(rows),
-            _mm256_load_ps(rows.add(8)),
-        )) as u32;
+        let valid = nonempty_avx2(n);
         *hits = [0; 8];
         let far = _mm256_set1_ps(ROBUST_FAR);
         for h in 0..2 {
@@ -139,6 +135,23 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
             any |= ((m != 0) as u32) << i;
         }
         any
+    }
+}
+
+/// The children of `n` with a non-empty box (bit `i`): empty child lanes
+/// hold inverted boxes, which every ray misses, so the per-ray packet node
+/// tests skip them.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(super) fn nonempty_avx2(n: &Node8) -> u32 {
+    use std::arch::x86_64::*;
+    let rows = n.bounds.as_ptr() as *const f32;
+    // SAFETY: `Node8` is 64-byte aligned and its first two bounds rows are
+    // 8 floats each; AVX2 is enabled.
+    unsafe {
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_load_ps(rows), _mm256_load_ps(rows.add(8))))
+            as u32
     }
 }
 

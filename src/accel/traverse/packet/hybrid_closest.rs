@@ -27,10 +27,7 @@ unsafe fn node_test_closest_avx2(
     // 64-byte aligned; AVX2 is enabled.
     unsafe {
         let rows = n.bounds.as_ptr() as *const f32;
-        let valid = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(
-            _mm256_load_ps(rows),
-            _mm256_load_ps(rows.add(8)),
-        )) as u32;
+        let valid = hybrid::nonempty_avx2(n);
         *hits = [0; 8];
         *tn = [f32::INFINITY; 8];
         let far = _mm256_set1_ps(ROBUST_FAR);
