@@ -53,7 +53,7 @@ const ROBUST_FAR: f32 = 1.0 + 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f3
 
 /// An 8-wide node: child boxes as `[min_x, max_x, min_y, max_y, min_z, max_z]`
 /// rows of 8 lanes; empty lanes have an inverted box that no ray hits.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node8 {
     bounds: [[f32; 8]; 6],
@@ -61,6 +61,20 @@ struct Node8 {
     /// Bit `i`: child `i` is a triangle-only leaf (for the prefetch; it
     /// lives in the padding to the 64-byte alignment).
     tri_leaves: u32,
+    /// Bit `i`: child `i` has a box (`min <= max` on every axis), for the
+    /// AVX2 node test's min/max slab form, which would let the inverted
+    /// boxes of empty lanes through.
+    /// Set by [`Node8::live_mask`] once the bounds are final.
+    live: u32,
+}
+
+impl Node8 {
+    /// The children with a box, `min <= max` on every axis (bit `i`: child
+    /// `i`), as [`Node8::live`] holds it.
+    fn live_mask(&self) -> u32 {
+        let b = &self.bounds;
+        (0..8).fold(0, |m, i| m | ((0..3).all(|a| b[2 * a][i] <= b[2 * a + 1][i]) as u32) << i)
+    }
 }
 
 const EMPTY_NODE: Node8 = Node8 {
@@ -74,6 +88,7 @@ const EMPTY_NODE: Node8 = Node8 {
     ],
     child: [0; 8],
     tri_leaves: 0,
+    live: 0,
 };
 
 /// Four triangles in SoA: `p[vertex][axis][lane]`. Unused lanes hold NaN
@@ -170,14 +185,18 @@ unsafe fn insert_sorted(stack: &mut [MaybeUninit<u64>], base: usize, sp: &mut us
 /// dropped: `RayShear::new` picking `d[kx]`, `d[ky]`, `d[kz]` by selects on
 /// the comparison bits instead of the store-then-indexed-load: LLVM made
 /// branches, +16 instructions per closest-hit ray, 97.02 -> 98.23 M.
+///
+/// The origin is read from `ray` (no copies in an `o` row and in the
+/// shear), and the portable node test's near rows are derived from the
+/// signs of `rdir` there, not stored here (the AVX2 node test takes the
+/// min/max of both planes and never used them). Callgrind: render 32x32
+/// 16 spp 77.40 -> 76.34 M instructions (`closest_hybrid_avx2` 24.61 ->
+/// 23.72 M); accel bench B single-ray bounce 111.80 -> 110.12 M, K
+/// `ours16` bounce 27.70 -> 26.82 M.
 struct RayPre {
     ray: Ray,
     shear: RayShear,
-    o: [f32; 3],
     rdir: [f32; 3],
-    /// Row of `Node8::bounds` holding the near plane per axis (`2a` or
-    /// `2a + 1`); the far plane's is `near ^ 1`.
-    near: [usize; 3],
 }
 
 impl RayPre {
@@ -186,17 +205,28 @@ impl RayPre {
         let shear = RayShear::new(ray);
         let d = ray.d.to_array();
         let mut rdir = [0.0; 3];
-        let mut near = [0; 3];
         for a in 0..3 {
             rdir[a] = finite_rcp(d[a]);
-            near[a] = 2 * a + (rdir[a] < 0.0) as usize;
         }
-        RayPre { ray: *ray, shear, o: ray.o.to_array(), rdir, near }
+        RayPre { ray: *ray, shear, rdir }
+    }
+
+    /// The origin as an array (a view of `ray.o`).
+    #[inline(always)]
+    fn o(&self) -> &[f32; 3] {
+        self.ray.o.as_ref()
+    }
+
+    /// Row of `Node8::bounds` holding the near plane on axis `a` (`2a` or
+    /// `2a + 1`); the far plane's is `near ^ 1`.
+    #[inline(always)]
+    fn near(&self, a: usize) -> usize {
+        2 * a + (self.rdir[a] < 0.0) as usize
     }
 
     /// [`RayPre::new`] in SSE/AVX lanes, with the same bits: the three
-    /// reciprocals as one 4-lane division, the near rows from one movemask,
-    /// the shear by [`RayShear::new_avx`].
+    /// reciprocals as one 4-lane division, the shear by
+    /// [`RayShear::new_avx`].
     ///
     /// # Safety
     /// The CPU has AVX2.
@@ -214,34 +244,12 @@ impl RayPre {
             let tiny = _mm_cmplt_ps(_mm_andnot_ps(sign, d), _mm_set1_ps(1e-30));
             let d = _mm_blendv_ps(d, _mm_or_ps(_mm_and_ps(d, sign), _mm_set1_ps(1e-30)), tiny);
             let rdir4 = _mm_div_ps(_mm_set1_ps(1.0), d);
-            let neg = _mm_movemask_ps(_mm_cmplt_ps(rdir4, _mm_setzero_ps())) as usize;
             let mut rdir = [0.0f32; 4];
             _mm_storeu_ps(rdir.as_mut_ptr(), rdir4);
-            RayPre {
-                ray: *ray,
-                shear,
-                o: ray.o.to_array(),
-                rdir: [rdir[0], rdir[1], rdir[2]],
-                near: *NEAR_ROWS.get_unchecked(neg & 7),
-            }
+            RayPre { ray: *ray, shear, rdir: [rdir[0], rdir[1], rdir[2]] }
         }
     }
 }
-
-/// `RayPre::near` for each sign mask of `rdir` (bit `a`: `rdir[a] < 0`):
-/// one load instead of shifts and masks per axis. With the unchecked leaf
-/// ranges (`leaf_closest`, `leaf_occluded`), callgrind: Cornell box render
-/// 32x32 16 spp 95.79 -> 93.80 M instructions; accel bench B (traversal
-/// only) bounce 118.2 -> 116.9 M, shadow 113.9 -> 109.2 M.
-static NEAR_ROWS: [[usize; 3]; 8] = {
-    let mut t = [[0; 3]; 8];
-    let mut m = 0;
-    while m < 8 {
-        t[m] = [m & 1, 2 + ((m >> 1) & 1), 4 + ((m >> 2) & 1)];
-        m += 1;
-    }
-    t
-};
 
 /// A finite reciprocal of a direction component, so that `(b - o) * rdir`
 /// never forms `0 * inf`.
@@ -652,6 +660,7 @@ impl WideBvh {
                 .iter()
                 .enumerate()
                 .fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
+            wide.live = wide.live_mask();
             self.nodes[slot] = wide;
         }
         self.tris = Vec::with_capacity(blocks);
@@ -1004,10 +1013,29 @@ impl WideBvh {
     /// here when `best` changes (instead of recomputed per block).
     #[inline(always)]
     fn leaf_closest_lim(&self, leaf: u32, r: &RayPre, best: &mut Best, lim: &mut f32) {
+        let (tris, others) = self.leaf_slices(leaf);
+        self.leaf_closest_in(tris, others, r, best, lim);
+    }
+
+    /// The triangle blocks and other primitives of leaf `leaf`: decoded
+    /// once per leaf by the packets, which then test each of their rays.
+    #[inline(always)]
+    fn leaf_slices(&self, leaf: u32) -> (&[Tri4], &[(Primitive, u32)]) {
         let (ts, tc, os, oc) = self.leaf_ranges(leaf);
         // SAFETY: `collapse` wrote the leaf ranges into `tris` and `others`.
-        let (tris, others) =
-            unsafe { (self.tris.get_unchecked(ts..ts + tc), self.others.get_unchecked(os..os + oc)) };
+        unsafe { (self.tris.get_unchecked(ts..ts + tc), self.others.get_unchecked(os..os + oc)) }
+    }
+
+    /// [`WideBvh::leaf_closest_lim`] on a leaf's [`WideBvh::leaf_slices`].
+    #[inline(always)]
+    fn leaf_closest_in(
+        &self,
+        tris: &[Tri4],
+        others: &[(Primitive, u32)],
+        r: &RayPre,
+        best: &mut Best,
+        lim: &mut f32,
+    ) {
         for b in tris {
             tri4_closest(b, r, best, lim);
         }
@@ -1099,28 +1127,39 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
             ($row:expr, $a:expr) => {
                 if FOLD {
                     _mm256_mul_ps(
-                        _mm256_sub_ps(_mm256_set1_ps(r.o[$a]), _mm256_load_ps(rows.add(8 * $row))),
+                        _mm256_sub_ps(_mm256_set1_ps(r.o()[$a]), _mm256_load_ps(rows.add(8 * $row))),
                         _mm256_set1_ps(-r.rdir[$a]),
                     )
                 } else {
                     _mm256_mul_ps(
-                        _mm256_sub_ps(_mm256_load_ps(rows.add(8 * $row)), _mm256_set1_ps(r.o[$a])),
+                        _mm256_sub_ps(_mm256_load_ps(rows.add(8 * $row)), _mm256_set1_ps(r.o()[$a])),
                         _mm256_set1_ps(r.rdir[$a]),
                     )
                 }
             };
         }
-        let nx = slab!(r.near[0], 0);
-        let ny = slab!(r.near[1], 1);
-        let nz = slab!(r.near[2], 2);
-        let fx = slab!(r.near[0] ^ 1, 0);
-        let fy = slab!(r.near[1] ^ 1, 1);
-        let fz = slab!(r.near[2] ^ 1, 2);
+        // Near and far per axis as the min and max of the two planes'
+        // products: the same values as the sign-chosen rows (a box row is
+        // finite, so no product is NaN, and equal products have equal bits:
+        // both are `(o - b) * -rdir` or `(b - o) * rdir` of the same zero),
+        // with the rows at fixed offsets instead of per-ray row registers.
+        // Inverted (empty) boxes would pass; `live` masks them. vs the
+        // sign-chosen rows (callgrind, accel bench B single rays): bounce
+        // 113.5 -> 111.8 M, shadow 111.2 -> 110.2 M, camera 192.9 -> 187.9 M;
+        // render 32x32 16 spp 85.41 -> 85.22 M. 8 interleaved rounds, ours/E1:
+        // camera A/C/T 0.87/1.01/1.02 -> 0.90/1.05/1.07, bounce and shadow
+        // within +-0.02 (A-T).
+        let (x0, x1) = (slab!(0, 0), slab!(1, 0));
+        let (y0, y1) = (slab!(2, 1), slab!(3, 1));
+        let (z0, z1) = (slab!(4, 2), slab!(5, 2));
+        let (nx, fx) = (_mm256_min_ps(x0, x1), _mm256_max_ps(x0, x1));
+        let (ny, fy) = (_mm256_min_ps(y0, y1), _mm256_max_ps(y0, y1));
+        let (nz, fz) = (_mm256_min_ps(z0, z1), _mm256_max_ps(z0, z1));
         let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, _mm256_set1_ps(r.ray.tmin)));
         let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, _mm256_set1_ps(tmax)));
         let t1 = _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR));
         _mm256_storeu_ps(tnear.as_mut_ptr(), t0);
-        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32 & n.live
     }
 }
 
@@ -1132,8 +1171,8 @@ fn test_node_portable(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) ->
         let mut t0 = r.ray.tmin;
         let mut t1 = tmax;
         for a in 0..3 {
-            let tn = (n.bounds[r.near[a]][i] - r.o[a]) * r.rdir[a];
-            let tf = (n.bounds[r.near[a] ^ 1][i] - r.o[a]) * r.rdir[a];
+            let tn = (n.bounds[r.near(a)][i] - r.o()[a]) * r.rdir[a];
+            let tf = (n.bounds[r.near(a) ^ 1][i] - r.o()[a]) * r.rdir[a];
             t0 = if tn > t0 { tn } else { t0 };
             t1 = if tf < t1 { tf } else { t1 };
         }
@@ -1163,7 +1202,7 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
             let ([kx, ky, kz], s) = r.shear.axes();
             debug_assert!(kx < 3 && ky < 3 && kz < 3);
             let ld = |v: usize, a: usize| _mm_load_ps(b.p[v].get_unchecked(a).as_ptr());
-            let o = |a: usize| _mm_set1_ps(*r.o.get_unchecked(a));
+            let o = |a: usize| _mm_set1_ps(*r.o().get_unchecked(a));
             let (ox, oy, oz) = (o(kx), o(ky), o(kz));
             let (sx, sy, sz) = (_mm_set1_ps(s[0]), _mm_set1_ps(s[1]), _mm_set1_ps(s[2]));
             let vert = |v: usize| {
@@ -1181,10 +1220,16 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
             let zero = _mm_setzero_ps();
             let zm =
                 _mm_or_ps(_mm_or_ps(_mm_cmpeq_ps(u, zero), _mm_cmpeq_ps(v, zero)), _mm_cmpeq_ps(w, zero));
-            let pos =
-                _mm_and_ps(_mm_and_ps(_mm_cmpge_ps(u, zero), _mm_cmpge_ps(v, zero)), _mm_cmpge_ps(w, zero));
-            let neg =
-                _mm_and_ps(_mm_and_ps(_mm_cmple_ps(u, zero), _mm_cmple_ps(v, zero)), _mm_cmple_ps(w, zero));
+            // Inside: on lanes without a zero edge function (the others go
+            // to the scalar test), "not some < 0 and some > 0" is "all three
+            // signs equal", the sign bit of `(u ^ v) | (u ^ w)` clear. NaN
+            // lanes (unused, or NaN vertices) fail the `t` range test below.
+            // With those signs equal and nonzero, `det` is nonzero (a sum of
+            // same-signed nonzero floats), so `det != 0` needs no test. vs
+            // six compares and `det != 0` (callgrind, accel bench B single
+            // rays: bounce 115.9 -> 113.5 M, shadow 112.2 -> 111.2 M, camera
+            // 195.5 -> 192.9 M; render 32x32 16 spp 86.16 -> 85.41 M).
+            let mixed = _mm_or_ps(_mm_xor_ps(u, v), _mm_xor_ps(u, w));
             // The division for every block, even if no lane is inside all
             // three edges: a branch skipping it when no lane can hit lost
             // 3-6% on single-ray bounce and shadow rays and 2-3% on packet
@@ -1193,8 +1238,8 @@ fn tri4_lanes(b: &Tri4, r: &RayPre, tmax: f32) -> (u32, [f32; 4], [f32; 4], [f32
             let ts = _mm_add_ps(_mm_add_ps(_mm_mul_ps(u, az), _mm_mul_ps(v, bz)), _mm_mul_ps(w, cz));
             let inv = _mm_div_ps(_mm_set1_ps(1.0), det);
             let t = _mm_mul_ps(ts, inv);
-            let ok = _mm_and_ps(
-                _mm_and_ps(_mm_or_ps(pos, neg), _mm_cmpneq_ps(det, zero)),
+            let ok = _mm_andnot_ps(
+                mixed,
                 _mm_and_ps(_mm_cmpge_ps(t, _mm_set1_ps(r.ray.tmin)), _mm_cmplt_ps(t, _mm_set1_ps(tmax))),
             );
             let zmask = _mm_movemask_ps(zm) as u32;
@@ -1304,7 +1349,13 @@ mod tests {
         let vals = [0.0f32, -0.0, 1e-31, -1e-31, 1e-30, 0.3, -0.3, 1.0, -3.7, f32::NAN, f32::INFINITY];
         let key = |r: &RayPre| {
             let (k, s) = r.shear.axes();
-            (k, s.map(f32::to_bits), r.rdir.map(f32::to_bits), r.near, r.o.map(f32::to_bits))
+            (
+                k,
+                s.map(f32::to_bits),
+                r.rdir.map(f32::to_bits),
+                [0, 1, 2].map(|a| r.near(a)),
+                r.o().map(f32::to_bits),
+            )
         };
         for &x in &vals {
             for &y in &vals {
@@ -1317,6 +1368,161 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A xorshift64 stream of floats in [-1, 1) (24-bit steps) for the
+    /// randomised kernel tests; `seed` must not be 0.
+    fn signed_unit_rng(mut seed: u64) -> impl FnMut() -> f32 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+        }
+    }
+
+    /// `test_node_avx2` (both forms) against `test_node_portable`: the same
+    /// mask, and the same entry distances on hit lanes (up to the sign of
+    /// an exact zero, which no comparison sees), over random boxes, empty
+    /// lanes, flat boxes, boxes with the origin on a plane, every sign of
+    /// the direction (zeros, negative zeros) and `tmin`/`tmax` cuts.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_node_test_matches_the_portable_one() {
+        if !has_avx2() {
+            return;
+        }
+        let mut rnd = signed_unit_rng(0x2545_f491_4f6c_dd1d);
+        let dirs = [0.0f32, -0.0, 0.7, -0.7, 1e-31, -2.0];
+        let (mut hits, mut lanes) = (0, 0);
+        for round in 0..3000 {
+            let o = Vec3::new(rnd(), rnd(), rnd());
+            let mut n = EMPTY_NODE;
+            let kids = 1 + round % 8;
+            for i in 0..kids {
+                for a in 0..3 {
+                    let (p, q) = (2.0 * rnd(), 2.0 * rnd());
+                    let (mut lo, mut hi) = (p.min(q), p.max(q));
+                    match (round + i + a) % 9 {
+                        0 => hi = lo,
+                        1 => lo = o[a],
+                        2 => (lo, hi) = (o[a], o[a]),
+                        _ => {}
+                    }
+                    n.bounds[2 * a][i] = lo;
+                    n.bounds[2 * a + 1][i] = hi;
+                }
+            }
+            n.live = n.live_mask();
+            let d = if round % 3 == 0 {
+                Vec3::new(dirs[round % 6], dirs[(round / 6) % 6], dirs[(round / 36) % 6])
+            } else {
+                Vec3::new(rnd(), rnd(), rnd())
+            };
+            let (tmin, tmax) = match round % 4 {
+                0 => (0.0, f32::INFINITY),
+                1 => (0.0, 0.5),
+                2 => (0.3, 2.0),
+                _ => (1e-4, 1e4),
+            };
+            let r = RayPre::new(&Ray { o, d, tmin, tmax });
+            let mut want = [0.0f32; 8];
+            let m = test_node_portable(&n, &r, tmax, &mut want);
+            for fold in [false, true] {
+                let mut got = [0.0f32; 8];
+                // SAFETY: checked above.
+                let g = unsafe {
+                    if fold {
+                        test_node_avx2::<true>(&n, &r, tmax, &mut got)
+                    } else {
+                        test_node_avx2::<false>(&n, &r, tmax, &mut got)
+                    }
+                };
+                assert_eq!(g, m, "round {round} fold {fold}: {n:?}");
+                for i in Bits(m) {
+                    assert_eq!((got[i] + 0.0).to_bits(), (want[i] + 0.0).to_bits(), "round {round} lane {i}");
+                }
+            }
+            hits += m.count_ones();
+            lanes += kids;
+        }
+        assert!(hits as usize > lanes / 10 && (hits as usize) < lanes, "{hits} of {lanes} lanes hit");
+    }
+
+    /// `tri4_lanes` per lane against `intersect_triangle`: a lane without a
+    /// zero edge function hits iff the scalar test does, with the same `t`
+    /// and barycentric bits; over random triangles, degenerate ones (a
+    /// repeated vertex, collinear), unused NaN lanes, rays at vertices and
+    /// edge midpoints, axis-aligned rays with negative zeros, and `tmax`
+    /// exactly at the hit (excluded) or just past it.
+    #[test]
+    fn four_triangle_lanes_match_the_scalar_test() {
+        let mut rnd = signed_unit_rng(0x9e37_79b9_7f4a_7c15);
+        let (mut checked, mut hits, mut zero_lanes) = (0, 0, 0);
+        for round in 0..4000 {
+            let mut tris: Vec<[Vec3; 3]> =
+                (0..4).map(|_| std::array::from_fn(|_| Vec3::new(rnd(), rnd(), rnd()))).collect();
+            match round % 5 {
+                1 => tris[1][2] = tris[1][0],
+                2 => tris[2][2] = 0.5 * (tris[2][0] + tris[2][1]),
+                _ => {}
+            }
+            let used = 4 - (round % 4 == 3) as usize;
+            let mut b = Tri4 { p: [[[f32::NAN; 4]; 3]; 3], ids: [u32::MAX; 4] };
+            for (lane, t) in tris.iter().enumerate().take(used) {
+                for (k, v) in t.iter().enumerate() {
+                    for a in 0..3 {
+                        b.p[k][a][lane] = v[a];
+                    }
+                }
+                b.ids[lane] = lane as u32;
+            }
+            let o = 3.0 * Vec3::new(rnd(), rnd(), rnd());
+            let k = round % 4;
+            let target = match round % 6 {
+                0 => tris[k][round % 3],
+                1 => 0.5 * (tris[k][0] + tris[k][(round % 2) + 1]),
+                2 => (tris[k][0] + tris[k][1] + tris[k][2]) / 3.0,
+                _ => Vec3::new(rnd(), rnd(), rnd()),
+            };
+            let mut d = target - o;
+            if round % 7 == 0 {
+                // Axis-aligned, with negative zeros.
+                let a = round % 3;
+                d = Vec3::splat(-0.0);
+                d[a] = if round % 2 == 0 { 1.0 } else { -1.0 };
+            }
+            let mut ray = Ray::new(o, d, 0.0, f32::INFINITY);
+            // A `tmax` on a hit of the scalar test: excluded, then included
+            // by the next float up.
+            let first = (0..used).find_map(|i| intersect_triangle(&ray, &RayShear::new(&ray), &tris[i]));
+            let tmaxes = match first {
+                Some((t, _)) => vec![f32::INFINITY, t, t.next_up()],
+                None => vec![f32::INFINITY, 1.0],
+            };
+            for tmax in tmaxes {
+                ray.tmax = tmax;
+                let r = RayPre::new(&ray);
+                let (mask, t, b1, b2, zmask) = tri4_lanes(&b, &r, tmax);
+                for lane in 0..4 {
+                    if zmask & (1 << lane) != 0 {
+                        zero_lanes += 1;
+                        continue;
+                    }
+                    let want =
+                        if lane < used { intersect_triangle(&ray, &r.shear, &tris[lane]) } else { None };
+                    let got = (mask & (1 << lane) != 0).then(|| (t[lane], Vec2::new(b1[lane], b2[lane])));
+                    let bits = |h: Option<(f32, Vec2)>| {
+                        h.map(|(t, uv)| (t.to_bits(), uv.x.to_bits(), uv.y.to_bits()))
+                    };
+                    assert_eq!(bits(got), bits(want), "round {round} lane {lane} tmax {tmax}");
+                    checked += 1;
+                    hits += want.is_some() as usize;
+                }
+            }
+        }
+        assert!(hits > checked / 20, "{hits} hits of {checked}");
+        assert!(zero_lanes > 0, "no lane took the scalar path");
     }
 
     /// The AVX-512, AVX2-only and portable paths (single rays, packets,

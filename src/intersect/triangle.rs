@@ -6,7 +6,10 @@
 
 use crate::math::{Ray, Vec2, Vec3};
 
-/// Per-ray precomputation: the axis permutation and shear.
+/// Per-ray precomputation: the axis permutation and shear. The origin is
+/// not kept here: [`intersect_triangle`] reads it from the ray it is given,
+/// which has the origin and direction of the ray the shear was made for
+/// (the traversal's per-ray data held the origin three times).
 #[derive(Clone, Copy, Debug)]
 pub struct RayShear {
     kx: usize,
@@ -15,7 +18,6 @@ pub struct RayShear {
     sx: f32,
     sy: f32,
     sz: f32,
-    o: Vec3,
 }
 
 impl RayShear {
@@ -25,7 +27,7 @@ impl RayShear {
         // Indices masked into a 4-array: no bounds checks (they are < 3).
         let d = ray.d.extend(0.0).to_array();
         let dz = d[kz & 3];
-        RayShear { kx, ky, kz, sx: d[kx & 3] / dz, sy: d[ky & 3] / dz, sz: 1.0 / dz, o: ray.o }
+        RayShear { kx, ky, kz, sx: d[kx & 3] / dz, sy: d[ky & 3] / dz, sz: 1.0 / dz }
     }
 
     /// [`RayShear::new`] in SSE/AVX lanes, with the same bits: the shear's
@@ -68,7 +70,6 @@ impl RayShear {
                 sx: sa[0],
                 sy: sa[1],
                 sz: sa[2],
-                o: ray.o,
             }
         }
     }
@@ -108,12 +109,14 @@ pub fn permutation(d: Vec3) -> [usize; 3] {
 /// Intersects the ray with triangle `(p0, p1, p2)`.
 ///
 /// Returns `(t, (b1, b2))` with `p = (1 - b1 - b2) p0 + b1 p1 + b2 p2` when
-/// the hit lies in `[tmin, tmax)`. Both faces are hit (no culling).
+/// the hit lies in `[tmin, tmax)`. Both faces are hit (no culling). `s` is
+/// the shear of a ray with `ray`'s origin and direction (`tmin`, `tmax` may
+/// differ).
 #[inline]
 pub fn intersect_triangle(ray: &Ray, s: &RayShear, p: &[Vec3; 3]) -> Option<(f32, Vec2)> {
-    let a = p[0] - s.o;
-    let b = p[1] - s.o;
-    let c = p[2] - s.o;
+    let a = p[0] - ray.o;
+    let b = p[1] - ray.o;
+    let c = p[2] - ray.o;
     // Shear and scale the vertices.
     let ax = a[s.kx] - s.sx * a[s.kz];
     let ay = a[s.ky] - s.sy * a[s.kz];
@@ -197,7 +200,7 @@ mod tests {
         let vals = [0.0f32, -0.0, 1e-38, 0.3, -0.3, 1.0, -1.0, 3.7, -3.7, f32::NAN, f32::INFINITY];
         let key = |s: &RayShear| {
             let (k, f) = s.axes();
-            (k, f.map(f32::to_bits), s.o.to_array().map(f32::to_bits))
+            (k, f.map(f32::to_bits))
         };
         for &x in &vals {
             for &y in &vals {
