@@ -76,6 +76,26 @@ impl<'a> Packet<'a> {
         let rdir = [rcp_row(&d[0]), rcp_row(&d[1]), rcp_row(&d[2])];
         let (mut near, mut far) = ([0; 3], [0; 3]);
         let (mut onear, mut ofar, mut rlo, mut rhi) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+        if any_signs {
+            // The per-ray kernels read only the rows: no bounds (their
+            // min/max trees were ~4% of the closest-hit kernel's
+            // instructions on the render's continuation rays).
+            return Some(Packet {
+                n,
+                rays,
+                o,
+                d,
+                rdir,
+                tmin,
+                onear,
+                ofar,
+                rlo,
+                rhi,
+                tmin_lo: 0.0,
+                near,
+                far,
+            });
+        }
         for a in 0..3 {
             (rlo[a], rhi[a]) = min_max16(&rdir[a]);
             // One sign per axis, or no packet (the rows chosen by `RayPre`);
@@ -292,6 +312,37 @@ impl LazyRayPre {
     pub(super) fn get(&mut self, rays: &[Ray], j: usize) -> &RayPre {
         if self.have & (1 << j) == 0 {
             self.pre[j].write(RayPre::new(&rays[j]));
+            self.have |= 1 << j;
+        }
+        // SAFETY: written just above or on an earlier call.
+        unsafe { self.pre[j].assume_init_ref() }
+    }
+
+    /// [`LazyRayPre::get_avx2`] if `avx2` (the CPU has it), else
+    /// [`LazyRayPre::get`].
+    #[inline(always)]
+    pub(super) fn get_on(&mut self, rays: &[Ray], j: usize, avx2: bool) -> &RayPre {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the caller's flag.
+            return unsafe { self.get_avx2(rays, j) };
+        }
+        let _ = avx2;
+        self.get(rays, j)
+    }
+
+    /// [`LazyRayPre::get`] made by [`RayPre::new_avx2`] (the same bits).
+    ///
+    /// # Safety
+    /// The CPU has AVX2. (Not a `target_feature` function, so that it
+    /// inlines into the AVX2 kernels: with the attribute LLVM kept it out of
+    /// line, 66 instructions a call on the render's continuation rays.)
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    pub(super) unsafe fn get_avx2(&mut self, rays: &[Ray], j: usize) -> &RayPre {
+        if self.have & (1 << j) == 0 {
+            // SAFETY: the caller's CPU has AVX2.
+            self.pre[j].write(unsafe { RayPre::new_avx2(&rays[j]) });
             self.have |= 1 << j;
         }
         // SAFETY: written just above or on an earlier call.

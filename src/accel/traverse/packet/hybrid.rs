@@ -279,7 +279,7 @@ impl WideBvh {
     }
 
     /// The traversal: stack entries are `ray mask << 32 | child`; children
-    /// are entered in node order (as in `occluded_generic`). Returns the
+    /// are entered most rays first, then in node order. Returns the
     /// occluded rays' mask.
     #[inline(always)]
     fn hybrid_generic(
@@ -316,7 +316,7 @@ impl WideBvh {
             if cur & LEAF == 0 && rays.count_ones() <= SINGLE_MAX {
                 // Few rays left: each finishes the subtree on its own.
                 for j in Bits(rays) {
-                    let r = pre.get(p.rays, j);
+                    let r = pre.get_on(p.rays, j, self.avx2);
                     if self.occluded_generic(cur, r, &mut stack[sp..], &single) {
                         active &= !(1 << j);
                     }
@@ -330,8 +330,22 @@ impl WideBvh {
                 let mut mask = test(node, l, rays, &mut hits);
                 if mask != 0 {
                     self.prefetch_leaves(node, mask);
-                    let first = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
+                    // The child with the most rays entered first (the
+                    // rest pushed in node order). Against entering the
+                    // first in node order, ours16 Mrays/s on the bench's
+                    // shadow rays (EPYC AVX2, `LOFT_BENCH_CPU=3`, medians
+                    // of 5 interleaved rounds): A 3.41 -> 3.81, B 6.36 ->
+                    // 6.86, C 8.80 -> 10.57, T 7.19 -> 7.90, K 33.45 ->
+                    // 34.76; render callgrind (32², 16 spp) 8.73 -> 8.83 M
+                    // in this kernel.
+                    let (mut first, mut most) = (0, 0);
+                    for i in Bits(mask) {
+                        let c = hits[i].count_ones();
+                        if c > most {
+                            (first, most) = (i, c);
+                        }
+                    }
+                    mask &= !(1 << first);
                     while mask != 0 {
                         let i = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
@@ -378,7 +392,7 @@ impl WideBvh {
                     }
                 }
                 for j in Bits(left) {
-                    if self.leaf_occluded(cur, pre.get(p.rays, j)) {
+                    if self.leaf_occluded(cur, pre.get_on(p.rays, j, self.avx2)) {
                         tmax[j] = f32::NEG_INFINITY;
                     }
                 }

@@ -1,16 +1,27 @@
 //! Per-ray packet traversal for closest hits of scattered rays (AVX2): the
 //! occlusion traversal of `hybrid` with each ray's own shrinking `tmax`,
 //! children entered nearest first by the least entry distance of their
-//! rays, stack entries carrying that distance and the rays' mask (rays
-//! whose hit is nearer are dropped when it is popped), and subtrees
-//! entered by few rays finished ray by ray.
+//! rays, stack entries carrying the rays' mask and each ray's own entry
+//! distance (a ray whose hit is nearer than its own entry is dropped when
+//! the entry is popped), and subtrees entered by few rays finished ray by
+//! ray.
+//!
+//! Per-ray entry distances on the stack instead of the child's least one
+//! (same-run ratios to `rtcIntersect16` on bounce rays, EPYC AVX2,
+//! `LOFT_BENCH_CPU=3`, medians of 3 interleaved rounds): A 0.76 -> 0.83,
+//! B 0.88 -> 0.98, C 0.88 -> 1.04, T 0.89 -> 1.06, K 2.30 -> 2.48; the
+//! render (callgrind, 32² 16 spp) 86.19 -> 83.06 M instructions with the
+//! lean set-up of this commit. Measured and dropped: below a node whose
+//! entered children are all leaves, each ray testing its leaves in its own
+//! order (as a single ray): this kernel 25.95 -> 29.82 M on the render.
 
 use super::*;
 
 /// The children of `n` that the live rays enter within their own
-/// `[tmin, tmax[j]]` (bit `i`; the rays in `hits[i]`), and per entered child
-/// the least entry distance of its rays (`tn[i]`). The operations of
-/// `node_test_avx2` in `hybrid` (so each ray's single-ray mask).
+/// `[tmin, tmax[j]]` (bit `i`; the rays in `hits[i]`), and per valid child
+/// each ray's entry distance (`rows[i][j]`, `inf` for the rays that miss it
+/// or are not live). The operations of `node_test_avx2` in `hybrid` (so each
+/// ray's single-ray mask).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -20,22 +31,24 @@ unsafe fn node_test_closest_avx2(
     tmax: &[f32; PACKET],
     live: u32,
     hits: &mut [u32; 8],
-    tn: &mut [f32; 8],
+    rows: &mut [[f32; PACKET]; 8],
 ) -> u32 {
     use std::arch::x86_64::*;
     // SAFETY: rows are 16 floats, read as two halves of 8; `Node8` is
     // 64-byte aligned; AVX2 is enabled.
     unsafe {
-        let rows = n.bounds.as_ptr() as *const f32;
+        let bounds = n.bounds.as_ptr() as *const f32;
         let valid = hybrid::nonempty_avx2(n);
         *hits = [0; 8];
-        *tn = [f32::INFINITY; 8];
         let far = _mm256_set1_ps(ROBUST_FAR);
         let inf = _mm256_set1_ps(f32::INFINITY);
         let lane_bits = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
         for h in 0..2 {
             let lm = (live >> (8 * h)) & 0xff;
             if lm == 0 {
+                for i in Bits(valid) {
+                    _mm256_storeu_ps(rows[i].as_mut_ptr().add(8 * h), inf);
+                }
                 continue;
             }
             let livev = _mm256_castsi256_ps(_mm256_cmpeq_epi32(
@@ -47,20 +60,10 @@ unsafe fn node_test_closest_avx2(
                 ([ld(&p.o[0]), ld(&p.o[1]), ld(&p.o[2])], [ld(&p.rdir[0]), ld(&p.rdir[1]), ld(&p.rdir[2])]);
             let (tmin, tm) = (ld(&p.tmin), ld(tmax));
             for i in Bits(valid) {
-                let (t0, t1) = hybrid::slabs8(rows, i, &o, &r, tmin, tm);
+                let (t0, t1) = hybrid::slabs8(bounds, i, &o, &r, tmin, tm);
                 let c = _mm256_and_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, _mm256_mul_ps(t1, far)), livev);
-                let m = _mm256_movemask_ps(c) as u32;
-                if m == 0 {
-                    continue;
-                }
-                hits[i] |= m << (8 * h);
-                // The least entry distance of the entering rays.
-                let x = _mm256_blendv_ps(inf, t0, c);
-                let x = _mm256_min_ps(x, _mm256_permute2f128_ps::<1>(x, x));
-                let x = _mm256_min_ps(x, _mm256_permute_ps::<0b0100_1110>(x));
-                let x = _mm256_min_ps(x, _mm256_permute_ps::<0b1011_0001>(x));
-                let x = _mm256_cvtss_f32(x);
-                tn[i] = if x < tn[i] { x } else { tn[i] };
+                _mm256_storeu_ps(rows[i].as_mut_ptr().add(8 * h), _mm256_blendv_ps(inf, t0, c));
+                hits[i] |= (_mm256_movemask_ps(c) as u32) << (8 * h);
             }
         }
         let mut any = 0;
@@ -68,6 +71,41 @@ unsafe fn node_test_closest_avx2(
             any |= ((m != 0) as u32) << i;
         }
         any
+    }
+}
+
+/// The least of the 16 lanes of `row` (no NaN).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn row_min_avx2(row: &[f32; PACKET]) -> f32 {
+    use std::arch::x86_64::*;
+    // SAFETY: 16 floats, read as two halves; AVX2 is enabled.
+    unsafe {
+        let x = _mm256_min_ps(_mm256_loadu_ps(row.as_ptr()), _mm256_loadu_ps(row.as_ptr().add(8)));
+        let x = _mm256_min_ps(x, _mm256_permute2f128_ps::<1>(x, x));
+        let x = _mm256_min_ps(x, _mm256_permute_ps::<0b0100_1110>(x));
+        let x = _mm256_min_ps(x, _mm256_permute_ps::<0b1011_0001>(x));
+        _mm256_cvtss_f32(x)
+    }
+}
+
+/// The rays `j` with `row[j] <= tmax[j] * ROBUST_FAR` (their box entry is
+/// not past their current hit).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn row_within_avx2(row: &[f32; PACKET], tmax: &[f32; PACKET]) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: 16 floats, read as two halves; AVX2 is enabled.
+    unsafe {
+        let far = _mm256_set1_ps(ROBUST_FAR);
+        let half = |h: usize| {
+            let t = _mm256_loadu_ps(row.as_ptr().add(8 * h));
+            let m = _mm256_mul_ps(_mm256_loadu_ps(tmax.as_ptr().add(8 * h)), far);
+            _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t, m)) as u32
+        };
+        half(0) | half(1) << 8
     }
 }
 
@@ -116,28 +154,40 @@ impl WideBvh {
         };
         let mut fixed = [MaybeUninit::<u64>::uninit(); STACK_SIZE];
         let stack = &mut fixed[..];
-        let mut masks = [0u32; STACK_SIZE];
-        let (mut hits, mut tn) = ([0u32; 8], [0.0f32; 8]);
+        let mut masks = [MaybeUninit::<u32>::uninit(); STACK_SIZE];
+        // Per stack entry its rays' own entry distances: a popped entry
+        // keeps the rays whose own entry is not past their hit.
+        let mut entries = [MaybeUninit::<[f32; PACKET]>::uninit(); STACK_SIZE];
+        let mut hits = [0u32; 8];
+        let mut rows = [[0.0f32; PACKET]; 8];
         let mut sp = 0usize;
         let (mut cur, mut rays_in) = (0u32, all);
         'outer: loop {
             if cur & LEAF == 0 && rays_in.count_ones() <= CLOSEST_SINGLE_MAX {
                 for j in Bits(rays_in) {
-                    let r = pre.get(p.rays, j);
+                    let r = unsafe { pre.get_avx2(p.rays, j) };
                     self.closest_generic(cur, r, &mut best[j], &mut stack[sp..], single);
                     tmax[j] = best[j].t;
                 }
             } else if cur & LEAF == 0 {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
-                let mask = unsafe { node_test_closest_avx2(node, &p, &tmax, rays_in, &mut hits, &mut tn) };
+                let mask = unsafe { node_test_closest_avx2(node, &p, &tmax, rays_in, &mut hits, &mut rows) };
                 if mask != 0 {
                     self.prefetch_leaves(node, mask);
-                    // Far to near onto the stack, the nearest entered.
+                    if mask & (mask - 1) == 0 {
+                        // One child: entered, no ordering.
+                        let i = mask.trailing_zeros() as usize;
+                        (cur, rays_in) = (node.child[i], hits[i]);
+                        continue 'outer;
+                    }
+                    // Far to near onto the stack (by the least entry
+                    // distance of a child's rays), the nearest entered.
                     let mut keys = [0u64; 8];
                     let mut k = 0;
                     for i in Bits(mask) {
-                        let key = (tn[i].max(0.0).to_bits() as u64) << 32 | i as u64;
+                        let tn = unsafe { row_min_avx2(&rows[i]) };
+                        let key = (tn.max(0.0).to_bits() as u64) << 32 | i as u64;
                         let mut q = k;
                         while q > 0 && keys[q - 1] < key {
                             keys[q] = keys[q - 1];
@@ -151,8 +201,9 @@ impl WideBvh {
                         debug_assert!(sp < stack.len());
                         // SAFETY: `stack_need` <= STACK_SIZE bounds the depth.
                         unsafe {
-                            stack.get_unchecked_mut(sp).write(key & !0xffff_ffff | node.child[i] as u64);
-                            *masks.get_unchecked_mut(sp) = hits[i];
+                            stack.get_unchecked_mut(sp).write(node.child[i] as u64);
+                            masks.get_unchecked_mut(sp).write(hits[i]);
+                            entries.get_unchecked_mut(sp).write(rows[i]);
                         }
                         sp += 1;
                     }
@@ -162,10 +213,16 @@ impl WideBvh {
                 }
             } else {
                 // (`leaf8` here measured worse than one by one; see
-                // `CLOSEST_SINGLE_MAX`.)
+                // `CLOSEST_SINGLE_MAX`.) The leaf's ranges decoded once,
+                // not per ray (callgrind: render 32x32 16 spp 76.34 ->
+                // 75.55 M, this kernel 23.72 -> 22.93 M; accel bench K
+                // `ours16` bounce 26.82 -> 26.25 M).
+                let (tris, others) = self.leaf_slices(cur);
                 for j in Bits(rays_in) {
-                    self.leaf_closest(cur, pre.get(p.rays, j), &mut best[j]);
-                    tmax[j] = best[j].t;
+                    let b = &mut best[j];
+                    let mut lim = b.tmax_incl();
+                    self.leaf_closest_in(tris, others, unsafe { pre.get_avx2(p.rays, j) }, b, &mut lim);
+                    tmax[j] = b.t;
                 }
             }
             loop {
@@ -174,14 +231,16 @@ impl WideBvh {
                 }
                 sp -= 1;
                 // SAFETY: entries below `sp` were written above.
-                let (k, m) = unsafe { (stack.get_unchecked(sp).assume_init(), *masks.get_unchecked(sp)) };
-                let t = f32::from_bits((k >> 32) as u32);
-                let mut live = 0;
-                for j in Bits(m) {
-                    live |= ((t <= tmax[j] * ROBUST_FAR) as u32) << j;
-                }
+                let (c, m, e) = unsafe {
+                    (
+                        stack.get_unchecked(sp).assume_init() as u32,
+                        masks.get_unchecked(sp).assume_init(),
+                        entries.get_unchecked(sp).assume_init_ref(),
+                    )
+                };
+                let live = m & unsafe { row_within_avx2(e, &tmax) };
                 if live != 0 {
-                    (cur, rays_in) = (k as u32, live);
+                    (cur, rays_in) = (c, live);
                     break;
                 }
             }
@@ -202,7 +261,8 @@ mod tests {
     /// The per-ray closest-hit packets give every ray the single-ray hit
     /// (t, prim, uv bits): rays of mixed signs and permutations, aimed at
     /// vertices and edge midpoints, segments ending before and past the
-    /// surface, packets of every size.
+    /// surface (so rays drop out of stack entries mid-packet), packets of
+    /// every size 1..=16.
     #[test]
     fn hybrid_closest_hits_match_single_rays() {
         let prims = bumpy_torus(120, 60);
@@ -226,7 +286,7 @@ mod tests {
         }
         let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.prim, h.uv.x.to_bits(), h.uv.y.to_bits()));
         let mut hits = 0;
-        for n in [PACKET, 1, 3, 7, 13] {
+        for n in 1..=PACKET {
             for c in rays.chunks(n) {
                 let want: Vec<_> = c.iter().map(|r| key(&w.intersect(r))).collect();
                 let mut got = [None; PACKET];
@@ -236,6 +296,6 @@ mod tests {
                 hits += want.iter().filter(|h| h.is_some()).count();
             }
         }
-        assert!(hits > rays.len() * 2, "rays should hit: {hits} of {}", 5 * rays.len());
+        assert!(5 * hits > 2 * PACKET * rays.len(), "rays should hit: {hits} of {}", PACKET * rays.len());
     }
 }
