@@ -124,6 +124,22 @@ const NO_INTERACTION: SurfaceInteraction = SurfaceInteraction {
     hit: Hit { t: 0.0, prim: 0, uv: Vec2::ZERO },
 };
 
+/// A path before its camera ray ([`render_tile`] writes every field but
+/// `si` before tracing it).
+const PATH0: Path = Path {
+    smp: Sampler::ZERO,
+    ray: Ray { o: Vec3::ZERO, d: Vec3::Z, tmin: 0.0, tmax: 0.0 },
+    d: Vec3::Z,
+    l: Vec3::ZERO,
+    throughput: Vec3::ONE,
+    eta: 1.0,
+    depth: 0,
+    prev_p: Vec3::ZERO,
+    prev_pdf: 0.0,
+    prev_delta: false,
+    si: NO_INTERACTION,
+};
+
 /// What one sample returns: radiance, alpha and first-hit data.
 #[derive(Clone, Copy, Debug, Default)]
 struct SampleResult {
@@ -172,17 +188,16 @@ struct Batch {
     /// Continuation rays of `next`, and their hits.
     next_rays: Vec<Ray>,
     next_hits: Vec<Option<Hit>>,
-    /// Per BSDF its reflectance if it is diffuse with a constant one and
-    /// the 8-lane blocks are on (built once per render, [`diffuse_rhos`]).
+    /// Per shape the reflectance of its BSDF if that is diffuse with a
+    /// constant one and the 8-lane blocks are on (built once per render,
+    /// [`diffuse_rhos`]). Per shape, not per BSDF: the shading loop then
+    /// reaches it from the hit's shape in one load, not through the
+    /// shape's BSDF index (81.17 -> 80.97 M instructions on the 32²
+    /// callgrind run).
     diffuse_rho: Vec<Option<Vec3>>,
     /// The vertices shaded this step whose BSDF is such a diffuse one, in
-    /// blocks of 8 lanes ([`diffuse_lanes`]), and their emitter sampling:
-    /// points, random numbers and samples.
+    /// blocks of 8 lanes ([`diffuse_lanes`]), with their emitter samples.
     diffuse: Vec<DiffuseLanes>,
-    diffuse_p: Vec<Vec3>,
-    diffuse_u1: Vec<f32>,
-    diffuse_u2: Vec<Vec2>,
-    diffuse_es: Vec<Option<EmitterSample>>,
 }
 
 /// [`Batch::diffuse_rho`] of `world`: all `None` without `lanes` (every
@@ -190,9 +205,9 @@ struct Batch {
 /// blocks give their bits).
 fn diffuse_rhos(world: &World, lanes: bool) -> Vec<Option<Vec3>> {
     world
-        .bsdfs
+        .shapes
         .iter()
-        .map(|b| match b {
+        .map(|shape| match &world.bsdfs[shape.bsdf as usize] {
             Bsdf::Diffuse { reflectance: Texture::Constant(rho) } if lanes => Some(*rho),
             _ => None,
         })
@@ -257,11 +272,11 @@ fn trace_batch(
         next_hits,
         diffuse_rho,
         diffuse,
-        diffuse_p,
-        diffuse_u1,
-        diffuse_u2,
-        diffuse_es,
     } = batch;
+    // Slices, not the `Vec`s: indexing a `&mut Vec` reloads its pointer
+    // and length from memory on every access (the path and result records
+    // are written in between), ~3 instructions per `paths[j]`.
+    let (paths, out) = (&mut paths[..], &mut out[..]);
     // Every per-step list holds at most one entry per path.
     let ray0 = Ray::new(Vec3::ZERO, Vec3::Z, 0.0, 0.0);
     let active = slots(active, n, 0);
@@ -279,12 +294,8 @@ fn trace_batch(
     let next_rays = slots(next_rays, n, ray0);
     let next_hits = slots(next_hits, n, None);
     let diffuse = slots(diffuse, n.div_ceil(LANES), DiffuseLanes::default());
-    let diffuse_p = slots(diffuse_p, n, Vec3::ZERO);
-    let diffuse_u1 = slots(diffuse_u1, n, 0.0);
-    let diffuse_u2 = slots(diffuse_u2, n, Vec2::ZERO);
-    let diffuse_es = slots(diffuse_es, n, None);
     let diffuse_rho = &diffuse_rho[..];
-    debug_assert_eq!(diffuse_rho.len(), world.bsdfs.len());
+    debug_assert_eq!(diffuse_rho.len(), world.shapes.len());
 
     // Camera rays
     *rays += n as u64;
@@ -334,22 +345,34 @@ fn trace_batch(
         // BSDFs go to the 8-lane blocks of `diffuse`, the others to `shade`.
         let mut num_shade = 0;
         let mut num_diffuse = 0;
+        // The diffuse vertices are gathered into their block's lanes as
+        // they are found (sampler, the previous ray's direction, the vertex
+        // and throughput), so every path record is read once here (this
+        // loop and the next: 8.03 -> 7.27 M instructions on the 32²
+        // callgrind run, against a second gathering pass over the blocks;
+        // drawing each block's numbers inside this loop instead kept the
+        // samplers in memory and took 3x the instructions of the draws).
         for &j in &active[..num_active] {
             let path = &mut paths[j as usize];
             let si = &path.si;
             if path.depth >= max_depth {
                 continue;
             }
-            let bsdf = world.shapes[si.shape as usize].bsdf;
-            if let Some(rho) = diffuse_rho[bsdf as usize] {
+            if let Some(rho) = diffuse_rho[si.shape as usize] {
                 let (lanes, i) = (&mut diffuse[num_diffuse / LANES], num_diffuse % LANES);
                 lanes.path[i] = j;
                 for (a, r) in rho.to_array().into_iter().enumerate() {
                     lanes.rho[a][i] = r;
                 }
+                lanes.smp.set(i, &path.smp);
+                for (a, x) in path.ray.d.to_array().into_iter().enumerate() {
+                    lanes.prev_d[a][i] = x;
+                }
+                lanes.set(i, si, path.throughput);
                 num_diffuse += 1;
                 continue;
             }
+            let bsdf = world.shapes[si.shape as usize].bsdf;
             let smp = &mut path.smp;
             let u =
                 [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
@@ -357,32 +380,25 @@ fn trace_batch(
             shade[num_shade] = Shade { path: j, bsdf, wo, u };
             num_shade += 1;
         }
-        // The diffuse blocks' random numbers (lane-wise samplers), wo.z
-        // (the diffuse BSDF reads no other part of wo) and vertices.
+        // The diffuse blocks' random numbers (lane-wise samplers; lanes
+        // past a block's count hold stale data, whose results are not
+        // used), wo.z (the diffuse BSDF reads no other part of wo) and
+        // emitter samples. The samples are made and kept lane-wise, as the
+        // shadow step reads them: through one-sample-per-path buffers
+        // (`World::sample_emitters`) the points and numbers were scattered
+        // and gathered again and the samples transposed and gathered back
+        // (84.02 -> 81.17 M instructions on the 32² callgrind run).
         for (k, lanes) in diffuse[..num_diffuse.div_ceil(LANES)].iter_mut().enumerate() {
             let c = (num_diffuse - LANES * k).min(LANES);
-            let mut smp = Sampler8::default();
-            let mut d = [[0.0f32; LANES]; 3];
-            for i in 0..c {
-                let path = &paths[lanes.path[i] as usize];
-                smp.set(i, &path.smp);
-                for (a, x) in path.ray.d.to_array().into_iter().enumerate() {
-                    d[a][i] = x;
-                }
-                lanes.set(i, &path.si, path.throughput);
-            }
+            let mut smp = lanes.smp;
             let u =
                 [smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d(), smp.next_1d()];
-            lanes.set_wo_z(&d);
+            lanes.set_wo_z();
             lanes.u = [u[4], u[5]];
             for i in 0..c {
-                let path = &mut paths[lanes.path[i] as usize];
-                path.smp = smp.get(i);
-                let m = LANES * k + i;
-                diffuse_p[m] = path.si.p;
-                diffuse_u1[m] = u[0][i];
-                diffuse_u2[m] = Vec2::new(u[1][i], u[2][i]);
+                paths[lanes.path[i] as usize].smp = smp.get(i);
             }
+            world.sample_emitters8(&lanes.p, &u[0], &[u[1], u[2]], c, &mut lanes.es);
         }
         let shade = &shade[..num_shade];
         let diffuse = &diffuse[..num_diffuse.div_ceil(LANES)];
@@ -399,13 +415,6 @@ fn trace_batch(
         }
         let emit_es = &mut emit_es[..num_emit];
         world.sample_emitters(&emit_p[..num_emit], &emit_u1[..num_emit], &emit_u2[..num_emit], emit_es);
-        let diffuse_es = &mut diffuse_es[..num_diffuse];
-        world.sample_emitters(
-            &diffuse_p[..num_diffuse],
-            &diffuse_u1[..num_diffuse],
-            &diffuse_u2[..num_diffuse],
-            diffuse_es,
-        );
 
         // Shadow rays toward the sampled emitter points, MIS-weighted
         let mut num_shadow = 0;
@@ -430,11 +439,11 @@ fn trace_batch(
         // The same for the constant diffuse vertices, 8 lanes at a time;
         // every lane's entry is written, and kept if it has a shadow ray.
         let mut lanes = ShadowLanes::default();
-        for (lanes_in, es) in diffuse.iter().zip(diffuse_es.chunks(LANES)) {
-            shadow8(lanes_in, es, &mut lanes);
-            for i in 0..es.len() {
+        for (k, lanes_in) in diffuse.iter().enumerate() {
+            shadow8(lanes_in, &lanes_in.es, &mut lanes);
+            for i in 0..(num_diffuse - LANES * k).min(LANES) {
                 shadow_paths[num_shadow] = lanes_in.path[i];
-                shadow_rays[num_shadow] = lane_ray(&lanes.o, &lanes.d, lanes.tmax[i], i).0;
+                shadow_rays[num_shadow] = lane_ray(&lanes.o, &lanes_in.es.wi, lanes.tmax[i], i).0;
                 let v = &lanes.value;
                 shadow_values[num_shadow] = Vec3::new(v[0][i], v[1][i], v[2][i]);
                 num_shadow += lanes.keep[i] as usize;
@@ -496,9 +505,11 @@ fn trace_batch(
         let m = num_shadow;
         *rays += m as u64;
         world.accel.occluded_stream(&shadow_rays[..m], false, &mut shadow_blocked[..m]);
-        for k in 0..m {
-            if !shadow_blocked[k] {
-                paths[shadow_paths[k] as usize].l += shadow_values[k];
+        for ((&j, &value), &blocked) in
+            shadow_paths[..m].iter().zip(&shadow_values[..m]).zip(&shadow_blocked[..m])
+        {
+            if !blocked {
+                paths[j as usize].l += value;
             }
         }
 
@@ -521,11 +532,20 @@ fn trace_batch(
             if let Some(h) = hit {
                 world.shading_interaction(&path.ray, h, &mut path.si);
             }
+            // Only hits on emitters and escapes with infinite emitters can
+            // add anything (testing that first skips the zero radiance's
+            // lookup and compare on every other hit: this loop went 7.70 ->
+            // 6.76 M instructions on the 32² callgrind run).
+            let emits = match hit {
+                Some(_) => world.is_emitter(&path.si),
+                None => !world.infinite.is_empty(),
+            };
             let le = match hit {
+                _ if !emits => Vec3::ZERO,
                 Some(_) => world.emitted(&path.si, -d),
                 None => world.environment(d),
             };
-            if le != Vec3::ZERO {
+            if emits && le != Vec3::ZERO {
                 let w = if path.prev_delta {
                     1.0
                 } else {
@@ -1001,11 +1021,22 @@ fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
         let b1 = (b0 + per_batch).min(s1);
         // Paths in packet order: per sample, 4×4 pixel blocks (path
         // `(s - b0) · pixels + block_index[pixel]`).
-        batch.paths.clear();
-        batch.rays.clear();
+        // The records are written in place, field by field, and a path's
+        // interaction is left as it is until its camera ray hits (nothing
+        // reads it before): pushing whole records wrote its ~100 bytes of
+        // placeholder and checked the capacity twice per path (this
+        // code outside `trace_batch`: 2.33 -> 1.99 M instructions on the
+        // 32² callgrind run).
+        let n = ((b1 - b0) * pixels) as usize;
+        batch.paths.truncate(n);
+        batch.paths.resize(n, PATH0);
+        batch.rays.truncate(n);
+        batch.rays.resize(n, PATH0.ray);
+        let (paths, rays) = (&mut batch.paths[..], &mut batch.rays[..]);
         positions.clear();
         // 8 pixels at a time: samplers and camera rays lane-wise.
         let origin = generator.origin();
+        let mut j = 0;
         for s in b0..b1 {
             for chunk in block_pixels.chunks(8) {
                 let (mut x, mut y) = ([0u32; 8], [0u32; 8]);
@@ -1021,20 +1052,19 @@ fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
                 let (d, tmin, tmax) = generator.generate8(&pos);
                 for i in 0..chunk.len() {
                     let ray = Ray::new(origin, Vec3::new(d[0][i], d[1][i], d[2][i]), tmin[i], tmax[i]);
-                    batch.rays.push(ray);
-                    batch.paths.push(Path {
-                        smp: smp.get(i),
-                        ray,
-                        d: ray.d,
-                        l: Vec3::ZERO,
-                        throughput: Vec3::ONE,
-                        eta: 1.0,
-                        depth: 0,
-                        prev_p: Vec3::ZERO,
-                        prev_pdf: 0.0,
-                        prev_delta: false,
-                        si: NO_INTERACTION,
-                    });
+                    rays[j] = ray;
+                    let path = &mut paths[j];
+                    path.smp = smp.get(i);
+                    path.ray = ray;
+                    path.d = ray.d;
+                    path.l = Vec3::ZERO;
+                    path.throughput = Vec3::ONE;
+                    path.eta = 1.0;
+                    path.depth = 0;
+                    path.prev_p = Vec3::ZERO;
+                    path.prev_pdf = 0.0;
+                    path.prev_delta = false;
+                    j += 1;
                     // Film positions are only read by `accumulate` (-0.5%
                     // instructions without them: 93.65 -> 93.12 M).
                     if !radiance_only {
@@ -1043,6 +1073,7 @@ fn render_tile(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
                 }
             }
         }
+        debug_assert_eq!(j, n);
         trace_batch(world, job.integrator, job.aovs.albedo, batch, results, &mut acc.stats.rays);
         // Accumulate in pixel order, samples in order within a pixel (the
         // order is fixed per tile, so the image does not depend on threads).

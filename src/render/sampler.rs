@@ -19,6 +19,10 @@ fn mix64(mut z: u64) -> u64 {
 }
 
 impl Sampler {
+    /// A placeholder (state and increment zero) for buffers that are
+    /// overwritten before use.
+    pub const ZERO: Sampler = Sampler { state: 0, inc: 0 };
+
     /// The stream for sample `index` of pixel (`x`, `y`).
     pub fn new(seed: u64, x: u32, y: u32, index: u32) -> Self {
         let pixel = ((y as u64) << 32) | x as u64;

@@ -294,6 +294,13 @@ pub struct WorldShape {
     /// The first primitive index of this shape in the accel.
     pub first_prim: u32,
     pub area: f32,
+    /// Whether anything reads the uv of its hits (a textured BSDF or
+    /// emitter); see [`World::shading_interaction`]. Here, not in a
+    /// per-shape `Vec<bool>` of the world: the hit's shape record is
+    /// loaded anyway, and the separate table cost its pointer, length and
+    /// bounds check per hit (76.78 -> 76.66 M instructions on the 32²
+    /// callgrind run).
+    reads_uv: bool,
 }
 
 /// The second phase of a hit: where, which way, and what material.
@@ -326,6 +333,47 @@ pub struct EmitterSample {
     /// Emitted radiance (or radiant intensity/irradiance term) divided by pdf.
     pub weight: Vec3,
     pub delta: bool,
+}
+
+/// Emitter samples of 8 shading points, lane-wise ([`World::sample_emitters8`]):
+/// lane `i` holds a sample if `some[i]`; the other fields of a lane without
+/// one are meaningless.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EmitterLanes {
+    pub some: [bool; 8],
+    pub delta: [bool; 8],
+    pub wi: [[f32; 8]; 3],
+    pub dist: [f32; 8],
+    pub pdf: [f32; 8],
+    pub weight: [[f32; 8]; 3],
+}
+
+impl EmitterLanes {
+    /// Lane `i`'s sample.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Option<EmitterSample> {
+        self.some[i].then(|| EmitterSample {
+            wi: Vec3::new(self.wi[0][i], self.wi[1][i], self.wi[2][i]),
+            dist: self.dist[i],
+            pdf: self.pdf[i],
+            weight: Vec3::new(self.weight[0][i], self.weight[1][i], self.weight[2][i]),
+            delta: self.delta[i],
+        })
+    }
+
+    /// Puts `s` in lane `i`.
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, s: Option<EmitterSample>) {
+        self.some[i] = s.is_some();
+        let Some(s) = s else { return };
+        self.delta[i] = s.delta;
+        self.dist[i] = s.dist;
+        self.pdf[i] = s.pdf;
+        for a in 0..3 {
+            self.wi[a][i] = s.wi[a];
+            self.weight[a][i] = s.weight[a];
+        }
+    }
 }
 
 /// An area emitter on a flat triangle mesh with constant radiance, in the
@@ -467,25 +515,33 @@ impl MeshLight {
     /// is the only emitter), as 8-lane loops the compiler vectorises (same
     /// operations per lane, so the same bits; `x * 1` and `x / 1` are `x`).
     fn sample8(&self, p: &[Vec3; 8], u: &[Vec2; 8], out: &mut [Option<EmitterSample>]) {
+        let px: [[f32; 8]; 3] = std::array::from_fn(|a| std::array::from_fn(|i| p[i][a]));
+        let uv: [[f32; 8]; 2] = std::array::from_fn(|a| std::array::from_fn(|i| u[i][a]));
+        let mut lanes = EmitterLanes::default();
+        self.sample8_lanes(&px, &uv, &mut lanes);
+        for (i, o) in out.iter_mut().enumerate().take(8) {
+            *o = lanes.get(i);
+        }
+    }
+
+    /// [`MeshLight::sample8`] with its points and random numbers and its
+    /// samples lane-wise (`p[a][i]`: coordinate `a` of point `i`).
+    fn sample8_lanes(&self, p: &[[f32; 8]; 3], u: &[[f32; 8]; 2], out: &mut EmitterLanes) {
         // Triangle choice and corners (scalar gathers)
         let mut su = [0.0f32; 8];
-        let mut uy = [0.0f32; 8];
+        let uy = &u[1];
         let mut c = [[0.0f32; 8]; 12];
-        let mut px = [[0.0f32; 8]; 3];
+        let px = p;
         for i in 0..8 {
-            let (t, ux) = self.area_distribution.sample(u[i].x);
+            let (t, ux) = self.area_distribution.sample(u[0][i]);
             su[i] = ux;
-            uy[i] = u[i].y;
             let tri = &self.corners[t];
             for (a, c) in c.iter_mut().enumerate() {
                 c[i] = tri[a];
             }
-            px[0][i] = p[i].x;
-            px[1][i] = p[i].y;
-            px[2][i] = p[i].z;
         }
         // The point, direction and pdf, lane-wise
-        let (mut wi, mut dist, mut pdf, mut ok) = ([[0.0f32; 8]; 3], [0.0f32; 8], [0.0f32; 8], [false; 8]);
+        let (wi, dist, pdf, ok) = (&mut out.wi, &mut out.dist, &mut out.pdf, &mut out.some);
         for i in 0..8 {
             let su = su[i].sqrt();
             let (b1, b2) = (1.0 - su, uy[i] * su);
@@ -505,7 +561,7 @@ impl MeshLight {
             pdf[i] = d2 * self.pdf_area / cos;
         }
         // The weight and `finish_emitter_sample`'s test, lane-wise
-        let mut weight = [[0.0f32; 8]; 3];
+        let weight = &mut out.weight;
         let radiance = self.radiance.to_array();
         for i in 0..8 {
             for c in 0..3 {
@@ -514,16 +570,136 @@ impl MeshLight {
             let finite = weight[0][i].is_finite() & weight[1][i].is_finite() & weight[2][i].is_finite();
             ok[i] &= !(pdf[i].is_nan() | (pdf[i] <= 0.0)) & finite;
         }
-        for i in 0..out.len().min(8) {
-            out[i] = ok[i].then(|| EmitterSample {
-                wi: Vec3::new(wi[0][i], wi[1][i], wi[2][i]),
-                dist: dist[i],
-                pdf: pdf[i],
-                weight: Vec3::new(weight[0][i], weight[1][i], weight[2][i]),
-                delta: false,
-            });
-        }
+        out.delta = [false; 8];
     }
+}
+
+/// [`MeshLight::sample8`]'s results in AVX2 registers ([`sample8_avx2_core`]):
+/// lane `i` holds a sample if bit `i` of `ok` is set.
+#[cfg(target_arch = "x86_64")]
+struct Avx2Samples {
+    wi: [std::arch::x86_64::__m256; 3],
+    dist: std::arch::x86_64::__m256,
+    pdf: std::arch::x86_64::__m256,
+    weight: [std::arch::x86_64::__m256; 3],
+    ok: u32,
+}
+
+/// The arithmetic of [`sample8_avx2`] and [`sample8_avx2_lanes`] from
+/// lane-wise points `p` and random numbers `u`; inlined into both. (With
+/// AVX2 enabled here too: the closures of a core without it are compiled
+/// without it, each intrinsic an outlined call: +0.6 M instructions.)
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn sample8_avx2_core(
+    light: &MeshLight,
+    tables: &SmallLightTables,
+    p: &[[f32; 8]; 3],
+    u: &[[f32; 8]; 2],
+) -> Avx2Samples {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller enables AVX2.
+    unsafe {
+        // 8 floats in bounds.
+        let ld = |a: &[f32; 8]| _mm256_loadu_ps(a.as_ptr());
+        let (ux, uy) = (ld(&u[0]), ld(&u[1]));
+        let zero = _mm256_setzero_ps();
+
+        // Triangle choice: `Distribution1d::sample`'s count of cdf entries <= u
+        let mut below = _mm256_setzero_si256();
+        for &c in &tables.cdf[..tables.num_triangles + 1] {
+            // The compare's all-ones lanes are -1: subtracting counts them.
+            let le = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_set1_ps(c), ux));
+            below = _mm256_sub_epi32(below, le);
+        }
+        let t = _mm256_min_epi32(
+            _mm256_max_epi32(_mm256_sub_epi32(below, _mm256_set1_epi32(1)), _mm256_setzero_si256()),
+            _mm256_set1_epi32(tables.num_triangles as i32 - 1),
+        );
+        let cdf_t = _mm256_permutevar8x32_ps(ld(&tables.cdf_lo), t);
+        let w = _mm256_sub_ps(_mm256_permutevar8x32_ps(ld(&tables.cdf_hi), t), cdf_t);
+        // ((u - cdf[t]) / w).clamp(0, 1 - eps) if w > 0, else 0: `max(0, x)`
+        // and `min(hi, x)` keep x on NaN and on equality, as `clamp`.
+        let r = _mm256_div_ps(_mm256_sub_ps(ux, cdf_t), w);
+        let r = _mm256_min_ps(_mm256_set1_ps(1.0 - f32::EPSILON), _mm256_max_ps(zero, r));
+        let r = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(w, zero), r);
+        let c: [__m256; 12] = std::array::from_fn(|a| _mm256_permutevar8x32_ps(ld(&tables.corners[a]), t));
+
+        // The point, direction and pdf
+        let one = _mm256_set1_ps(1.0);
+        let su = _mm256_sqrt_ps(r);
+        let (b1, b2) = (_mm256_sub_ps(one, su), _mm256_mul_ps(uy, su));
+        let b0 = _mm256_sub_ps(_mm256_sub_ps(one, b1), b2);
+        let v: [__m256; 3] = std::array::from_fn(|a| {
+            let q = _mm256_add_ps(
+                _mm256_add_ps(_mm256_mul_ps(c[a], b0), _mm256_mul_ps(c[3 + a], b1)),
+                _mm256_mul_ps(c[6 + a], b2),
+            );
+            _mm256_sub_ps(q, ld(&p[a]))
+        });
+        let d2 = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(v[0], v[0]), _mm256_mul_ps(v[1], v[1])),
+            _mm256_mul_ps(v[2], v[2]),
+        );
+        let d = _mm256_sqrt_ps(d2);
+        let wi: [__m256; 3] = std::array::from_fn(|a| _mm256_div_ps(v[a], d));
+        let dot = _mm256_add_ps(
+            _mm256_add_ps(_mm256_mul_ps(c[9], wi[0]), _mm256_mul_ps(c[10], wi[1])),
+            _mm256_mul_ps(c[11], wi[2]),
+        );
+        let cos = _mm256_xor_ps(dot, _mm256_set1_ps(-0.0));
+        let pdf = _mm256_div_ps(_mm256_mul_ps(d2, _mm256_set1_ps(light.pdf_area)), cos);
+
+        // The weight and the tests of `sample` and `finish_emitter_sample`:
+        // cos > 0, d2 != 0, pdf > 0 (not NaN), every weight finite
+        let radiance = light.radiance.to_array();
+        let weight: [__m256; 3] = std::array::from_fn(|k| _mm256_div_ps(_mm256_set1_ps(radiance[k]), pdf));
+        let abs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
+        let inf = _mm256_set1_ps(f32::INFINITY);
+        let mut ok =
+            _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(cos, zero), _mm256_cmp_ps::<_CMP_NEQ_OQ>(d2, zero));
+        ok = _mm256_and_ps(ok, _mm256_cmp_ps::<_CMP_GT_OQ>(pdf, zero));
+        for w in &weight {
+            ok = _mm256_and_ps(ok, _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(*w, abs), inf));
+        }
+        let ok = _mm256_movemask_ps(ok) as u32;
+        Avx2Samples { wi, dist: d, pdf, weight, ok }
+    }
+}
+
+/// [`sample8_avx2`] with its points, random numbers and samples
+/// lane-wise, as [`MeshLight::sample8_lanes`]: the registers are stored
+/// as they are, without the transpose to one sample per lane.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn sample8_avx2_lanes(
+    light: &MeshLight,
+    tables: &SmallLightTables,
+    p: &[[f32; 8]; 3],
+    u: &[[f32; 8]; 2],
+    out: &mut EmitterLanes,
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: AVX2 is enabled here.
+    let r = unsafe { sample8_avx2_core(light, tables, p, u) };
+    // SAFETY: 8 floats in bounds each.
+    let st = |a: &mut [f32; 8], v: __m256| unsafe { _mm256_storeu_ps(a.as_mut_ptr(), v) };
+    for k in 0..3 {
+        st(&mut out.wi[k], r.wi[k]);
+        st(&mut out.weight[k], r.weight[k]);
+    }
+    st(&mut out.dist, r.dist);
+    st(&mut out.pdf, r.pdf);
+    out.some = std::array::from_fn(|i| r.ok >> i & 1 != 0);
+    out.delta = [false; 8];
 }
 
 /// [`MeshLight::sample8`] with AVX2, for a light with [`SmallLightTables`]:
@@ -546,82 +722,21 @@ unsafe fn sample8_avx2(
 ) {
     use std::arch::x86_64::*;
     // Lanes of u.x, u.y and p (loads of the inputs, deinterleaved in place)
-    let (mut ux, mut uy) = ([0.0f32; 8], [0.0f32; 8]);
+    let mut uv = [[0.0f32; 8]; 2];
     let mut px = [[0.0f32; 8]; 3];
     for i in 0..8 {
-        ux[i] = u[i].x;
-        uy[i] = u[i].y;
+        uv[0][i] = u[i].x;
+        uv[1][i] = u[i].y;
         px[0][i] = p[i].x;
         px[1][i] = p[i].y;
         px[2][i] = p[i].z;
     }
-    // SAFETY: 8 floats in bounds.
-    let ld = |a: &[f32; 8]| unsafe { _mm256_loadu_ps(a.as_ptr()) };
-    let (ux, uy) = (ld(&ux), ld(&uy));
-    let zero = _mm256_setzero_ps();
-
-    // Triangle choice: `Distribution1d::sample`'s count of cdf entries <= u
-    let mut below = _mm256_setzero_si256();
-    for &c in &tables.cdf[..tables.num_triangles + 1] {
-        // The compare's all-ones lanes are -1: subtracting counts them.
-        let le = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_set1_ps(c), ux));
-        below = _mm256_sub_epi32(below, le);
-    }
-    let t = _mm256_min_epi32(
-        _mm256_max_epi32(_mm256_sub_epi32(below, _mm256_set1_epi32(1)), _mm256_setzero_si256()),
-        _mm256_set1_epi32(tables.num_triangles as i32 - 1),
-    );
-    let cdf_t = _mm256_permutevar8x32_ps(ld(&tables.cdf_lo), t);
-    let w = _mm256_sub_ps(_mm256_permutevar8x32_ps(ld(&tables.cdf_hi), t), cdf_t);
-    // ((u - cdf[t]) / w).clamp(0, 1 - eps) if w > 0, else 0: `max(0, x)`
-    // and `min(hi, x)` keep x on NaN and on equality, as `clamp`.
-    let r = _mm256_div_ps(_mm256_sub_ps(ux, cdf_t), w);
-    let r = _mm256_min_ps(_mm256_set1_ps(1.0 - f32::EPSILON), _mm256_max_ps(zero, r));
-    let r = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(w, zero), r);
-    let c: [__m256; 12] = std::array::from_fn(|a| _mm256_permutevar8x32_ps(ld(&tables.corners[a]), t));
-
-    // The point, direction and pdf
-    let one = _mm256_set1_ps(1.0);
-    let su = _mm256_sqrt_ps(r);
-    let (b1, b2) = (_mm256_sub_ps(one, su), _mm256_mul_ps(uy, su));
-    let b0 = _mm256_sub_ps(_mm256_sub_ps(one, b1), b2);
-    let v: [__m256; 3] = std::array::from_fn(|a| {
-        let q = _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(c[a], b0), _mm256_mul_ps(c[3 + a], b1)),
-            _mm256_mul_ps(c[6 + a], b2),
-        );
-        _mm256_sub_ps(q, ld(&px[a]))
-    });
-    let d2 = _mm256_add_ps(
-        _mm256_add_ps(_mm256_mul_ps(v[0], v[0]), _mm256_mul_ps(v[1], v[1])),
-        _mm256_mul_ps(v[2], v[2]),
-    );
-    let d = _mm256_sqrt_ps(d2);
-    let wi: [__m256; 3] = std::array::from_fn(|a| _mm256_div_ps(v[a], d));
-    let dot = _mm256_add_ps(
-        _mm256_add_ps(_mm256_mul_ps(c[9], wi[0]), _mm256_mul_ps(c[10], wi[1])),
-        _mm256_mul_ps(c[11], wi[2]),
-    );
-    let cos = _mm256_xor_ps(dot, _mm256_set1_ps(-0.0));
-    let pdf = _mm256_div_ps(_mm256_mul_ps(d2, _mm256_set1_ps(light.pdf_area)), cos);
-
-    // The weight and the tests of `sample` and `finish_emitter_sample`:
-    // cos > 0, d2 != 0, pdf > 0 (not NaN), every weight finite
-    let radiance = light.radiance.to_array();
-    let weight: [__m256; 3] = std::array::from_fn(|k| _mm256_div_ps(_mm256_set1_ps(radiance[k]), pdf));
-    let abs = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
-    let inf = _mm256_set1_ps(f32::INFINITY);
-    let mut ok =
-        _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(cos, zero), _mm256_cmp_ps::<_CMP_NEQ_OQ>(d2, zero));
-    ok = _mm256_and_ps(ok, _mm256_cmp_ps::<_CMP_GT_OQ>(pdf, zero));
-    for w in &weight {
-        ok = _mm256_and_ps(ok, _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_and_ps(*w, abs), inf));
-    }
-    let ok = _mm256_movemask_ps(ok) as u32;
-
+    // SAFETY: AVX2 is enabled here.
+    let r = unsafe { sample8_avx2_core(light, tables, &px, &uv) };
     // Lane outputs: an 8×8 transpose turns the 8 fields (wi, dist, pdf,
     // weight) across lanes into one row of fields per lane
-    let r = [wi[0], wi[1], wi[2], d, pdf, weight[0], weight[1], weight[2]];
+    let Avx2Samples { wi, dist, pdf, weight, ok } = r;
+    let r = [wi[0], wi[1], wi[2], dist, pdf, weight[0], weight[1], weight[2]];
     let t: [__m256; 8] = std::array::from_fn(|k| {
         let (a, b) = (r[k & !1], r[k | 1]);
         if k & 1 == 0 { _mm256_unpacklo_ps(a, b) } else { _mm256_unpackhi_ps(a, b) }
@@ -670,7 +785,7 @@ fn prim_shapes(prim_order: &[(u32, u32)], num_primitives: usize) -> Vec<u32> {
     table
 }
 
-/// [`World::reads_uv`] for `shapes`.
+/// [`WorldShape::reads_uv`] for `shapes`.
 fn shapes_reading_uv(shapes: &[WorldShape], bsdfs: &[Bsdf], emitters: &[Emitter]) -> Vec<bool> {
     shapes
         .iter()
@@ -702,9 +817,6 @@ pub struct World {
     /// [`crate::scene::budget::RENDER_BYTES_PER_PRIMITIVE`]), so
     /// [`World::shape_of`] is one load.
     prim_shape: Vec<u32>,
-    /// Per shape: whether anything reads the uv of its hits (a textured
-    /// BSDF or emitter); see [`World::shading_interaction`].
-    reads_uv: Vec<bool>,
     /// Radius of a sphere around the scene (for directional lights' offsets).
     pub scene_radius: f32,
 }
@@ -790,6 +902,7 @@ impl World {
                 flip_normals: shape.flip_normals,
                 first_prim,
                 area,
+                reads_uv: true,
             });
         }
         // Native subdivision faces come after all primitives.
@@ -810,6 +923,9 @@ impl World {
         prim_order.sort_by_key(|&(p, i)| (p, i));
         let scene_radius = if bounds.is_empty() { 1.0 } else { 0.5 * bounds.diagonal().length() + 1.0 };
         let reads_uv = shapes_reading_uv(&shapes, &scene.bsdfs, &scene.emitters);
+        for (shape, r) in shapes.iter_mut().zip(reads_uv) {
+            shape.reads_uv = r;
+        }
         let env_samplers = scene
             .emitters
             .iter()
@@ -842,7 +958,6 @@ impl World {
             infinite,
             num_primitives: accel.num_primitives(),
             prim_shape: prim_shapes(&prim_order, accel.num_primitives()),
-            reads_uv,
             accel,
             scene_radius,
         })
@@ -874,8 +989,9 @@ impl World {
     #[inline(always)]
     pub fn shading_interaction(&self, ray: &Ray, hit: &Hit, out: &mut SurfaceInteraction) {
         let si = self.shape_of(hit.prim);
-        let want_uv = self.reads_uv[si];
-        if matches!(self.shapes[si].geometry, WorldGeometry::Mesh { .. }) {
+        let shape = &self.shapes[si];
+        let want_uv = shape.reads_uv;
+        if matches!(shape.geometry, WorldGeometry::Mesh { .. }) {
             // Mesh hits (most hits) inline: the call and the general
             // function's other arms cost ~40 instructions per hit.
             *out = self.interaction_of(ray, hit, si, want_uv);
@@ -998,6 +1114,13 @@ impl World {
                 }
             }
         }
+    }
+
+    /// Whether `si` lies on an area emitter ([`World::emitted`] is zero
+    /// everywhere else).
+    #[inline(always)]
+    pub fn is_emitter(&self, si: &SurfaceInteraction) -> bool {
+        self.shapes[si.shape as usize].emitter.is_some()
     }
 
     /// Radiance leaving an area emitter at `si` toward `wo` (world, away from the surface).
@@ -1123,6 +1246,39 @@ impl World {
                 continue;
             }
             light.sample8(pc, uc, o);
+        }
+    }
+
+    /// [`World::sample_emitter`] at 8 points, lane-wise: lane `i < c` of
+    /// `out` for point `(p[0][i], p[1][i], p[2][i])`, `u1[i]` and
+    /// `(u2[0][i], u2[1][i])`, the same values; lanes past `c` may hold
+    /// anything. A scene whose only emitter is a [`MeshLight`] is sampled
+    /// in 8-lane registers or loops and the samples are stored as lanes,
+    /// with neither input nor output transposed (for the constant diffuse
+    /// blocks of the integrator); other scenes one point at a time.
+    #[inline]
+    pub fn sample_emitters8(
+        &self,
+        p: &[[f32; 8]; 3],
+        u1: &[f32; 8],
+        u2: &[[f32; 8]; 2],
+        c: usize,
+        out: &mut EmitterLanes,
+    ) {
+        if let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) {
+            debug_assert_eq!(self.pick_prob(), 1.0);
+            #[cfg(target_arch = "x86_64")]
+            if let Some(tables) = &light.small {
+                // SAFETY: `small` is only built on a CPU with AVX2.
+                unsafe { sample8_avx2_lanes(light, tables, p, u2, out) };
+                return;
+            }
+            light.sample8_lanes(p, u2, out);
+            return;
+        }
+        for i in 0..c.min(8) {
+            let q = Vec3::new(p[0][i], p[1][i], p[2][i]);
+            out.set(i, self.sample_emitter(q, u1[i], Vec2::new(u2[0][i], u2[1][i])));
         }
     }
 
@@ -1297,7 +1453,15 @@ mod tests {
         let (mut prims, mut pieces) = (Vec::new(), Vec::new());
         let domains = vec![ParamRect::UNIT; patches.len()];
         let (geometry, area) = clip_geometry(patches, &domains, world_from_object, &mut prims, &mut pieces);
-        let shape = WorldShape { geometry, bsdf: 0, emitter: None, flip_normals: false, first_prim: 0, area };
+        let shape = WorldShape {
+            geometry,
+            bsdf: 0,
+            emitter: None,
+            flip_normals: false,
+            first_prim: 0,
+            area,
+            reads_uv: true,
+        };
         let accel = Accel::build_with_patches(&prims, pieces.into(), Default::default()).unwrap();
         World {
             shapes: vec![shape],
@@ -1310,7 +1474,6 @@ mod tests {
             accel,
             scene_radius: 10.0,
             prim_shape: prim_shapes(&[(0, 0)], prims.len()),
-            reads_uv: vec![true],
         }
     }
 
@@ -1441,7 +1604,79 @@ mod tests {
                 none += one.is_none() as usize;
             }
             assert!(none > 0 && none < n * 3 / 4, "light {k}: {none} of {n} samples are None");
+            // The lane-wise forms: `sample_emitters8` (AVX2 registers for
+            // the rectangles here, the portable loops for the cube) and the
+            // portable loops for every light; the last block is partial.
+            for b in 0..n.div_ceil(8) {
+                let c = (n - 8 * b).min(8);
+                let (mut pl, mut u1l, mut u2l) = ([[0.0f32; 8]; 3], [0.0f32; 8], [[0.0f32; 8]; 2]);
+                for i in 0..c {
+                    let q = p[8 * b + i];
+                    for a in 0..3 {
+                        pl[a][i] = q[a];
+                    }
+                    u1l[i] = u1[8 * b + i];
+                    u2l[0][i] = u2[8 * b + i].x;
+                    u2l[1][i] = u2[8 * b + i].y;
+                }
+                let mut lanes = EmitterLanes::default();
+                world.sample_emitters8(&pl, &u1l, &u2l, c, &mut lanes);
+                let mut portable = EmitterLanes::default();
+                light.sample8_lanes(&pl, &u2l, &mut portable);
+                for i in 0..c {
+                    let one = bits(&out[8 * b + i]);
+                    assert_eq!(bits(&lanes.get(i)), one, "light {k}, point {}: lanes", 8 * b + i);
+                    assert_eq!(bits(&portable.get(i)), one, "light {k}, point {}: portable lanes", 8 * b + i);
+                }
+            }
         }
+    }
+
+    /// [`World::sample_emitters8`] in a scene with several emitters (each
+    /// lane one point at a time) gives the bits of
+    /// [`World::sample_emitter`], delta emitters included, for every count
+    /// of lanes.
+    #[test]
+    fn emitter_lanes_match_the_one_point_path_with_several_emitters() {
+        let xml = "<scene version=\"3.0.0\"><shape type=\"rectangle\"><transform name=\"to_world\">\
+                   <rotate x=\"1\" angle=\"90\"/><translate y=\"1.5\"/></transform>\
+                   <emitter type=\"area\"><rgb name=\"radiance\" value=\"5, 4, 3\"/></emitter></shape>\
+                   <emitter type=\"point\"><point name=\"position\" x=\"0.3\" y=\"1\" z=\"0\"/>\
+                   <rgb name=\"intensity\" value=\"2, 2, 2\"/></emitter>\
+                   <emitter type=\"constant\"><rgb name=\"radiance\" value=\"0.5, 0.5, 0.5\"/></emitter>\
+                   <shape type=\"sphere\"><float name=\"radius\" value=\"0.2\"/></shape></scene>";
+        let scene = crate::scene::parse_scene(xml, std::path::Path::new("test.xml"), &[]).expect("scene");
+        let world = World::build(&scene);
+        assert_eq!(world.emitters.len(), 3);
+        let bits = |s: &Option<EmitterSample>| {
+            s.map(|s| {
+                let f = [s.wi.to_array(), [s.dist, s.pdf, 0.0], s.weight.to_array()].concat();
+                (f.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), s.delta)
+            })
+        };
+        let mut smp = Sampler::new(9, 1, 2, 3);
+        let (mut some, mut delta) = (0, 0);
+        for c in (1..=8).cycle().take(400) {
+            let (mut p, mut u1, mut u2) = ([[0.0f32; 8]; 3], [0.0f32; 8], [[0.0f32; 8]; 2]);
+            for i in 0..8 {
+                for row in &mut p {
+                    row[i] = 2.0 * smp.next_1d() - 1.0;
+                }
+                u1[i] = smp.next_1d();
+                u2[0][i] = smp.next_1d();
+                u2[1][i] = smp.next_1d();
+            }
+            let mut lanes = EmitterLanes::default();
+            world.sample_emitters8(&p, &u1, &u2, c, &mut lanes);
+            for i in 0..c {
+                let q = Vec3::new(p[0][i], p[1][i], p[2][i]);
+                let one = world.sample_emitter(q, u1[i], Vec2::new(u2[0][i], u2[1][i]));
+                assert_eq!(bits(&lanes.get(i)), bits(&one), "{c} lanes, lane {i}");
+                some += one.is_some() as usize;
+                delta += one.is_some_and(|s| s.delta) as usize;
+            }
+        }
+        assert!(some > 0 && delta > 0 && delta < some, "{some} samples, {delta} delta");
     }
 
     /// The per-primitive shape table gives what the binary search over

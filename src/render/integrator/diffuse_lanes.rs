@@ -16,7 +16,8 @@
 
 use crate::math::{Ray, Vec3};
 use crate::render::bsdf::{INV_PI, sin_cos_quarter};
-use crate::render::world::{EmitterSample, SurfaceInteraction};
+use crate::render::sampler::Sampler8;
+use crate::render::world::{EmitterLanes, SurfaceInteraction};
 
 use super::RAY_EPSILON;
 
@@ -40,6 +41,12 @@ pub(super) struct DiffuseLanes {
     /// The shading frame's `s`, `t` and `n`, 3 coordinates each.
     pub frame: [[f32; LANES]; 9],
     pub throughput: [[f32; LANES]; 3],
+    /// The paths' samplers and previous ray directions (not normalised),
+    /// gathered with the vertex for the block's random numbers and `wo_z`.
+    pub smp: Sampler8,
+    pub prev_d: [[f32; LANES]; 3],
+    /// The emitter samples of the vertices.
+    pub es: EmitterLanes,
 }
 
 impl DiffuseLanes {
@@ -61,10 +68,11 @@ impl DiffuseLanes {
         }
     }
 
-    /// `wo_z` from the previous ray's directions `d` (not normalised) and
-    /// the frame's normal, as `si.frame.to_local(-d.normalize()).z`.
+    /// `wo_z` from the previous ray's directions `prev_d` and the frame's
+    /// normal, as `si.frame.to_local(-d.normalize()).z`.
     #[inline(always)]
-    pub fn set_wo_z(&mut self, d: &[[f32; LANES]; 3]) {
+    pub fn set_wo_z(&mut self) {
+        let d = &self.prev_d;
         for i in 0..LANES {
             let r = 1.0 / ((d[0][i] * d[0][i]) + (d[1][i] * d[1][i]) + (d[2][i] * d[2][i])).sqrt();
             let wo = [-(d[0][i] * r), -(d[1][i] * r), -(d[2][i] * r)];
@@ -110,34 +118,17 @@ impl DiffuseLanes {
 pub(super) struct ShadowLanes {
     pub keep: [bool; LANES],
     pub o: [[f32; LANES]; 3],
-    pub d: [[f32; LANES]; 3],
     pub tmax: [f32; LANES],
     pub value: [[f32; LANES]; 3],
 }
 
-/// The shadow step for the first `es.len()` (≤ 8) lanes of `b` and their
-/// emitter samples, as the scalar loop of `trace_batch`: f and pdf of the
-/// diffuse BSDF toward `wi` (MIS only for a non-delta emitter), the shadow
-/// ray from `spawn_ray` and throughput · f · weight · w.
+/// The shadow step for the lanes of `b` and their emitter samples `es`,
+/// as the scalar loop of `trace_batch`: f and pdf of the diffuse BSDF
+/// toward `wi` (MIS only for a non-delta emitter), the shadow ray from
+/// `spawn_ray` and throughput · f · weight · w.
 #[inline(always)]
-pub(super) fn shadow8(b: &DiffuseLanes, es: &[Option<EmitterSample>], out: &mut ShadowLanes) {
-    // Gather the samples
-    let mut some = [false; LANES];
-    let mut delta = [false; LANES];
-    let (mut dist, mut pdf_e) = ([0.0f32; LANES], [0.0f32; LANES]);
-    let mut weight = [[0.0f32; LANES]; 3];
-    let wi = &mut out.d;
-    for (i, es) in es.iter().enumerate().take(LANES) {
-        let Some(es) = es else { continue };
-        some[i] = true;
-        delta[i] = es.delta;
-        dist[i] = es.dist;
-        pdf_e[i] = es.pdf;
-        for a in 0..3 {
-            wi[a][i] = es.wi[a];
-            weight[a][i] = es.weight[a];
-        }
-    }
+pub(super) fn shadow8(b: &DiffuseLanes, es: &EmitterLanes, out: &mut ShadowLanes) {
+    let EmitterLanes { some, delta, wi, dist, pdf: pdf_e, weight } = es;
     // f, pdf and the MIS weight (eval_pdf_diffuse, mis_weight)
     let scale = b.ray_scale();
     for i in 0..LANES {
