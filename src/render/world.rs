@@ -785,19 +785,15 @@ fn prim_shapes(prim_order: &[(u32, u32)], num_primitives: usize) -> Vec<u32> {
     table
 }
 
-/// [`WorldShape::reads_uv`] for `shapes`.
-fn shapes_reading_uv(shapes: &[WorldShape], bsdfs: &[Bsdf], emitters: &[Emitter]) -> Vec<bool> {
-    shapes
-        .iter()
-        .map(|shape| {
-            let bsdf = bsdfs.get(shape.bsdf as usize).is_none_or(Bsdf::reads_uv);
-            let emitter = shape.emitter.is_some_and(|e| match &emitters[e as usize] {
-                Emitter::Area { radiance, .. } => !radiance.is_constant(),
-                _ => true,
-            });
-            bsdf || emitter
-        })
-        .collect()
+/// [`WorldShape::reads_uv`] of a shape with BSDF `bsdf` and emitter
+/// `emitter`.
+fn shape_reads_uv(bsdf: u32, emitter: Option<u32>, bsdfs: &[Bsdf], emitters: &[Emitter]) -> bool {
+    let bsdf = bsdfs.get(bsdf as usize).is_none_or(Bsdf::reads_uv);
+    let emitter = emitter.is_some_and(|e| match &emitters[e as usize] {
+        Emitter::Area { radiance, .. } => !radiance.is_constant(),
+        _ => true,
+    });
+    bsdf || emitter
 }
 
 /// A scene prepared for rendering.
@@ -902,7 +898,7 @@ impl World {
                 flip_normals: shape.flip_normals,
                 first_prim,
                 area,
-                reads_uv: true,
+                reads_uv: shape_reads_uv(shape.bsdf, shape.emitter, &scene.bsdfs, &scene.emitters),
             });
         }
         // Native subdivision faces come after all primitives.
@@ -922,10 +918,6 @@ impl World {
             shapes.iter().enumerate().map(|(i, s)| (s.first_prim, i as u32)).collect();
         prim_order.sort_by_key(|&(p, i)| (p, i));
         let scene_radius = if bounds.is_empty() { 1.0 } else { 0.5 * bounds.diagonal().length() + 1.0 };
-        let reads_uv = shapes_reading_uv(&shapes, &scene.bsdfs, &scene.emitters);
-        for (shape, r) in shapes.iter_mut().zip(reads_uv) {
-            shape.reads_uv = r;
-        }
         let env_samplers = scene
             .emitters
             .iter()
@@ -1212,19 +1204,29 @@ impl World {
         finish_emitter_sample(s, pick)
     }
 
+    /// The scene's one emitter, when it is a [`MeshLight`] (picked with
+    /// probability 1): the case the batched samplers below run lane-wise.
+    #[inline(always)]
+    fn only_mesh_light(&self) -> Option<&MeshLight> {
+        let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) else {
+            return None;
+        };
+        debug_assert_eq!(self.pick_prob(), 1.0);
+        Some(light)
+    }
+
     /// [`World::sample_emitter`] at many points: `out[i]` for `p[i]`,
     /// `u1[i]`, `u2[i]`, the same values. A scene whose only emitter is a
     /// [`MeshLight`] is sampled 8 points at a time.
     #[inline]
     pub fn sample_emitters(&self, p: &[Vec3], u1: &[f32], u2: &[Vec2], out: &mut [Option<EmitterSample>]) {
         debug_assert!(p.len() == u1.len() && p.len() == u2.len() && p.len() == out.len());
-        let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) else {
+        let Some(light) = self.only_mesh_light() else {
             for i in 0..p.len() {
                 out[i] = self.sample_emitter(p[i], u1[i], u2[i]);
             }
             return;
         };
-        debug_assert_eq!(self.pick_prob(), 1.0);
         let (mut pc, mut uc) = ([Vec3::ZERO; 8], [Vec2::ZERO; 8]);
         for (k, o) in out.chunks_mut(8).enumerate() {
             let n = o.len();
@@ -1265,8 +1267,7 @@ impl World {
         c: usize,
         out: &mut EmitterLanes,
     ) {
-        if let (Some(Some(light)), 1) = (self.mesh_lights.first(), self.emitters.len()) {
-            debug_assert_eq!(self.pick_prob(), 1.0);
+        if let Some(light) = self.only_mesh_light() {
             #[cfg(target_arch = "x86_64")]
             if let Some(tables) = &light.small {
                 // SAFETY: `small` is only built on a CPU with AVX2.
