@@ -472,6 +472,11 @@ impl WideBvh {
     // per block) but tests no fewer of them: per ray B bounce 2.08 -> 2.12
     // blocks, K 0.45 -> 0.49, B traversal instructions +0.4%; a block test
     // costs the same full or not. Up to 8 primitives: B 2.08 -> 2.28.
+    // C_BLOCK against C_NODE = 1 (B, per ray bounce / shadow): 0.7: nodes
+    // 7.88 / 7.49 -> 7.71 / 7.31, blocks 2.08 / 2.21 -> 2.26 / 2.38; 0.85:
+    // 7.80 / 7.41, 2.17 / 2.29; 1.3: 7.92 / 7.53, 2.04 / 2.17; 2: 7.91 /
+    // 7.53, 2.03 / 2.16. With a node step about 70 instructions and a block
+    // about 100, none moves the work per ray by more than 0.5%.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
@@ -607,6 +612,18 @@ impl WideBvh {
             gather(nodes, split, l + 1, i - k, out);
         }
         // Work items: (BVH2 node made a wide node, slot to fill, depth).
+        // The layout is this stack's order: a node's inner children get
+        // consecutive slots, the last one's subtree follows. Measured and
+        // dropped (B, bounce rays, callgrind cache simulation with a 32 KiB
+        // L1 and a 512 KiB last level): depth-first orders with the first
+        // lane's, the largest-area or the smallest-area child right after
+        // its parent changed the last-level misses by -0.7..+0.0% (about 1.7
+        // per ray; the bench's bounce rays start at neighbouring pixels'
+        // hits and share most of their path), and wall-clock moved within
+        // noise. Lane orders (leaves first, then inner nodes, each by area,
+        // largest first; or by area alone), which set the occlusion order:
+        // B shadow traversal instructions -2.3 / -2.1%, but C +0.6%, T +0.3%,
+        // B bounce +1.2%; not a clear win.
         self.nodes.push(EMPTY_NODE);
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
@@ -967,7 +984,16 @@ impl WideBvh {
     /// there (a leaf block is 160 bytes aligned to 32: three cache lines).
     /// Prefetching the entered inner children too (four lines each) lost
     /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
-    /// -13..+4%, C camera -11..-13%).
+    /// -13..+4%, C camera -11..-13%). Skipping it when only one child is hit
+    /// (so a leaf entered at once is not prefetched; closest and occlusion)
+    /// cut B's traversal instructions by 5.2% on bounce and 4.5% on shadow
+    /// rays (callgrind) but ran slower: 7 interleaved rounds, ours/E1 bounce
+    /// 0.866 -> 0.854, shadow 0.831 -> 0.807. Presumably the early request
+    /// overlaps the branches before the leaf's own load; time follows memory
+    /// latency here more than instruction counts. Dropping the prefetch
+    /// altogether: ours/E1 camera / bounce / shadow -3 / -2 / -2% (3 rounds
+    /// of 5). Within noise: prefetching the node on top of the stack when
+    /// entering a leaf (B, 4 rounds: bounce -0.5%, shadow +1%).
     #[inline(always)]
     fn prefetch_leaves(&self, node: &Node8, mask: u32) {
         #[cfg(target_arch = "x86_64")]
