@@ -144,8 +144,8 @@ pub struct TreeStats {
 
 /// The wide BVH and its leaf data.
 pub struct WideBvh {
-    nodes: Vec<Node8>,
-    tris: Vec<Tri4>,
+    nodes: HugeBuf<Node8>,
+    tris: HugeBuf<Tri4>,
     mixed: Vec<MixedLeaf>,
     /// Non-triangle primitives and their caller-order indices.
     others: Vec<(Primitive, u32)>,
@@ -156,6 +156,97 @@ pub struct WideBvh {
     avx2: bool,
     /// AVX-512F as well: packet leaves test up to 16 rays per triangle.
     avx512: bool,
+}
+
+/// A fixed-capacity buffer of plain data, read as a slice (the wide BVH's
+/// nodes and leaf blocks). Buffers of 2 MiB and more are 2 MiB-aligned and
+/// advised for transparent huge pages (`madvise(MADV_HUGEPAGE)` before the
+/// first write; the tail after the last whole huge page stays on normal
+/// pages), so that the traversal's scattered reads miss the TLB less. THP
+/// is `madvise` on the bench host, and Embree's buffers got no huge pages
+/// there. Against `Vec`s, accel bench (`LOFT_BENCH_CPU=5`), interleaved
+/// runs, median ours/E1: A (about 68 MB of nodes and blocks) bounce 0.84
+/// -> 0.87 (4 runs, each pair up; 0.83 -> 0.86 over 19 earlier ones, 15
+/// up and 3 down), camera 0.89 -> 0.90 (0.88 -> 0.90), shadow 0.82 -> 0.82
+/// (0.82 -> 0.83, 11 up and 8 down); B and T (one or two whole huge
+/// pages) within noise. Build time unchanged.
+struct HugeBuf<T: Copy> {
+    ptr: std::ptr::NonNull<T>,
+    len: usize,
+    cap: usize,
+}
+
+// SAFETY: `HugeBuf` owns its elements as a `Vec<T>` does.
+unsafe impl<T: Copy + Send> Send for HugeBuf<T> {}
+// SAFETY: as above; `&HugeBuf` only gives out `&[T]`.
+unsafe impl<T: Copy + Sync> Sync for HugeBuf<T> {}
+
+const HUGE_PAGE: usize = 2 << 20;
+
+impl<T: Copy> HugeBuf<T> {
+    fn layout(cap: usize) -> std::alloc::Layout {
+        let bytes = cap.checked_mul(std::mem::size_of::<T>()).expect("buffer size");
+        let align = if bytes >= HUGE_PAGE { HUGE_PAGE } else { std::mem::align_of::<T>() };
+        std::alloc::Layout::from_size_align(bytes, align).expect("buffer size")
+    }
+
+    fn with_capacity(cap: usize) -> HugeBuf<T> {
+        let layout = Self::layout(cap);
+        if layout.size() == 0 {
+            return HugeBuf { ptr: std::ptr::NonNull::dangling(), len: 0, cap };
+        }
+        // SAFETY: the layout has a nonzero size.
+        let p = unsafe { std::alloc::alloc(layout) } as *mut T;
+        let Some(ptr) = std::ptr::NonNull::new(p) else { std::alloc::handle_alloc_error(layout) };
+        #[cfg(target_os = "linux")]
+        if layout.size() >= HUGE_PAGE {
+            let whole = layout.size() / HUGE_PAGE * HUGE_PAGE;
+            // SAFETY: `[p, p + whole)` lies in the allocation; the advice
+            // changes only how its pages are mapped, never their contents (a
+            // failure leaves normal pages).
+            unsafe { libc::madvise(p as *mut libc::c_void, whole, libc::MADV_HUGEPAGE) };
+        }
+        HugeBuf { ptr, len: 0, cap }
+    }
+
+    fn from_slice(v: &[T]) -> HugeBuf<T> {
+        let mut b = Self::with_capacity(v.len());
+        for &x in v {
+            b.push(x);
+        }
+        b
+    }
+
+    #[inline]
+    fn push(&mut self, x: T) {
+        assert!(self.len < self.cap, "HugeBuf is full");
+        // SAFETY: `len < cap`: inside the allocation.
+        unsafe { self.ptr.as_ptr().add(self.len).write(x) };
+        self.len += 1;
+    }
+
+    fn capacity(&self) -> usize {
+        self.cap
+    }
+}
+
+impl<T: Copy> std::ops::Deref for HugeBuf<T> {
+    type Target = [T];
+    #[inline(always)]
+    fn deref(&self) -> &[T] {
+        // SAFETY: the first `len` elements were written by `push`.
+        unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
+    }
+}
+
+impl<T: Copy> Drop for HugeBuf<T> {
+    fn drop(&mut self) {
+        let layout = Self::layout(self.cap);
+        if layout.size() != 0 {
+            // SAFETY: allocated by `with_capacity` with this layout.
+            unsafe { std::alloc::dealloc(self.ptr.as_ptr() as *mut u8, layout) };
+        }
+    }
 }
 
 /// Pushes the traversal key `k` onto `stack[base..*sp]`, which is kept in
@@ -295,8 +386,8 @@ impl WideBvh {
     /// index `patches`.
     pub fn build_with_patches(prims: &[Primitive], patches: PatchStore) -> WideBvh {
         let mut w = WideBvh {
-            nodes: Vec::new(),
-            tris: Vec::new(),
+            nodes: HugeBuf::with_capacity(0),
+            tris: HugeBuf::with_capacity(0),
             mixed: Vec::new(),
             others: Vec::new(),
             patches,
@@ -409,7 +500,7 @@ impl WideBvh {
         let root_area = e[0] * e[1] + e[1] * e[2] + e[2] * e[0];
         let (mut leaves, mut blocks, mut children) = (0, 0, 0);
         let (mut sah_inner, mut sah_leaf) = (root_area, 0.0);
-        for n in &self.nodes {
+        for n in self.nodes.iter() {
             for i in 0..8 {
                 if n.bounds[0][i] > n.bounds[1][i] {
                     continue;
@@ -624,7 +715,8 @@ impl WideBvh {
         // largest first; or by area alone), which set the occlusion order:
         // B shadow traversal instructions -2.3 / -2.1%, but C +0.6%, T +0.3%,
         // B bounce +1.2%; not a clear win.
-        self.nodes.push(EMPTY_NODE);
+        // The wide nodes, moved to `self.nodes` (huge pages) when done.
+        let mut nodes8 = vec![EMPTY_NODE];
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
         let mut kids = Vec::with_capacity(W);
@@ -666,8 +758,8 @@ impl WideBvh {
                     leaves.push((start, count));
                     self.add_leaf(&order[start..start + count], prims, &mut blocks)
                 } else {
-                    let child_slot = self.nodes.len();
-                    self.nodes.push(EMPTY_NODE);
+                    let child_slot = nodes8.len();
+                    nodes8.push(EMPTY_NODE);
                     work.push((c, child_slot, depth + 1));
                     child_slot as u32
                 };
@@ -678,9 +770,11 @@ impl WideBvh {
                 .enumerate()
                 .fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
             wide.live = wide.live_mask();
-            self.nodes[slot] = wide;
+            nodes8[slot] = wide;
         }
-        self.tris = Vec::with_capacity(blocks);
+        self.nodes = HugeBuf::from_slice(&nodes8);
+        drop(nodes8);
+        self.tris = HugeBuf::with_capacity(blocks);
         for (start, count) in leaves {
             self.fill_leaf(&order[start..start + count], prims);
         }
