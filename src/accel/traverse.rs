@@ -144,8 +144,8 @@ pub struct TreeStats {
 
 /// The wide BVH and its leaf data.
 pub struct WideBvh {
-    nodes: Vec<Node8>,
-    tris: Vec<Tri4>,
+    nodes: HugeBuf<Node8>,
+    tris: HugeBuf<Tri4>,
     mixed: Vec<MixedLeaf>,
     /// Non-triangle primitives and their caller-order indices.
     others: Vec<(Primitive, u32)>,
@@ -156,6 +156,97 @@ pub struct WideBvh {
     avx2: bool,
     /// AVX-512F as well: packet leaves test up to 16 rays per triangle.
     avx512: bool,
+}
+
+/// A fixed-capacity buffer of plain data, read as a slice (the wide BVH's
+/// nodes and leaf blocks). Buffers of 2 MiB and more are 2 MiB-aligned and
+/// advised for transparent huge pages (`madvise(MADV_HUGEPAGE)` before the
+/// first write; the tail after the last whole huge page stays on normal
+/// pages), so that the traversal's scattered reads miss the TLB less. THP
+/// is `madvise` on the bench host, and Embree's buffers got no huge pages
+/// there. Against `Vec`s, accel bench (`LOFT_BENCH_CPU=5`), interleaved
+/// runs, median ours/E1: A (about 68 MB of nodes and blocks) bounce 0.84
+/// -> 0.87 (4 runs, each pair up; 0.83 -> 0.86 over 19 earlier ones, 15
+/// up and 3 down), camera 0.89 -> 0.90 (0.88 -> 0.90), shadow 0.82 -> 0.82
+/// (0.82 -> 0.83, 11 up and 8 down); B and T (one or two whole huge
+/// pages) within noise. Build time unchanged.
+struct HugeBuf<T: Copy> {
+    ptr: std::ptr::NonNull<T>,
+    len: usize,
+    cap: usize,
+}
+
+// SAFETY: `HugeBuf` owns its elements as a `Vec<T>` does.
+unsafe impl<T: Copy + Send> Send for HugeBuf<T> {}
+// SAFETY: as above; `&HugeBuf` only gives out `&[T]`.
+unsafe impl<T: Copy + Sync> Sync for HugeBuf<T> {}
+
+const HUGE_PAGE: usize = 2 << 20;
+
+impl<T: Copy> HugeBuf<T> {
+    fn layout(cap: usize) -> std::alloc::Layout {
+        let bytes = cap.checked_mul(std::mem::size_of::<T>()).expect("buffer size");
+        let align = if bytes >= HUGE_PAGE { HUGE_PAGE } else { std::mem::align_of::<T>() };
+        std::alloc::Layout::from_size_align(bytes, align).expect("buffer size")
+    }
+
+    fn with_capacity(cap: usize) -> HugeBuf<T> {
+        let layout = Self::layout(cap);
+        if layout.size() == 0 {
+            return HugeBuf { ptr: std::ptr::NonNull::dangling(), len: 0, cap };
+        }
+        // SAFETY: the layout has a nonzero size.
+        let p = unsafe { std::alloc::alloc(layout) } as *mut T;
+        let Some(ptr) = std::ptr::NonNull::new(p) else { std::alloc::handle_alloc_error(layout) };
+        #[cfg(target_os = "linux")]
+        if layout.size() >= HUGE_PAGE {
+            let whole = layout.size() / HUGE_PAGE * HUGE_PAGE;
+            // SAFETY: `[p, p + whole)` lies in the allocation; the advice
+            // changes only how its pages are mapped, never their contents (a
+            // failure leaves normal pages).
+            unsafe { libc::madvise(p as *mut libc::c_void, whole, libc::MADV_HUGEPAGE) };
+        }
+        HugeBuf { ptr, len: 0, cap }
+    }
+
+    fn from_slice(v: &[T]) -> HugeBuf<T> {
+        let mut b = Self::with_capacity(v.len());
+        for &x in v {
+            b.push(x);
+        }
+        b
+    }
+
+    #[inline]
+    fn push(&mut self, x: T) {
+        assert!(self.len < self.cap, "HugeBuf is full");
+        // SAFETY: `len < cap`: inside the allocation.
+        unsafe { self.ptr.as_ptr().add(self.len).write(x) };
+        self.len += 1;
+    }
+
+    fn capacity(&self) -> usize {
+        self.cap
+    }
+}
+
+impl<T: Copy> std::ops::Deref for HugeBuf<T> {
+    type Target = [T];
+    #[inline(always)]
+    fn deref(&self) -> &[T] {
+        // SAFETY: the first `len` elements were written by `push`.
+        unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
+    }
+}
+
+impl<T: Copy> Drop for HugeBuf<T> {
+    fn drop(&mut self) {
+        let layout = Self::layout(self.cap);
+        if layout.size() != 0 {
+            // SAFETY: allocated by `with_capacity` with this layout.
+            unsafe { std::alloc::dealloc(self.ptr.as_ptr() as *mut u8, layout) };
+        }
+    }
 }
 
 /// Pushes the traversal key `k` onto `stack[base..*sp]`, which is kept in
@@ -295,8 +386,8 @@ impl WideBvh {
     /// index `patches`.
     pub fn build_with_patches(prims: &[Primitive], patches: PatchStore) -> WideBvh {
         let mut w = WideBvh {
-            nodes: Vec::new(),
-            tris: Vec::new(),
+            nodes: HugeBuf::with_capacity(0),
+            tris: HugeBuf::with_capacity(0),
             mixed: Vec::new(),
             others: Vec::new(),
             patches,
@@ -409,7 +500,7 @@ impl WideBvh {
         let root_area = e[0] * e[1] + e[1] * e[2] + e[2] * e[0];
         let (mut leaves, mut blocks, mut children) = (0, 0, 0);
         let (mut sah_inner, mut sah_leaf) = (root_area, 0.0);
-        for n in &self.nodes {
+        for n in self.nodes.iter() {
             for i in 0..8 {
                 if n.bounds[0][i] > n.bounds[1][i] {
                     continue;
@@ -472,6 +563,11 @@ impl WideBvh {
     // per block) but tests no fewer of them: per ray B bounce 2.08 -> 2.12
     // blocks, K 0.45 -> 0.49, B traversal instructions +0.4%; a block test
     // costs the same full or not. Up to 8 primitives: B 2.08 -> 2.28.
+    // C_BLOCK against C_NODE = 1 (B, per ray bounce / shadow): 0.7: nodes
+    // 7.88 / 7.49 -> 7.71 / 7.31, blocks 2.08 / 2.21 -> 2.26 / 2.38; 0.85:
+    // 7.80 / 7.41, 2.17 / 2.29; 1.3: 7.92 / 7.53, 2.04 / 2.17; 2: 7.91 /
+    // 7.53, 2.03 / 2.16. With a node step about 70 instructions and a block
+    // about 100, none moves the work per ray by more than 0.5%.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
@@ -607,7 +703,20 @@ impl WideBvh {
             gather(nodes, split, l + 1, i - k, out);
         }
         // Work items: (BVH2 node made a wide node, slot to fill, depth).
-        self.nodes.push(EMPTY_NODE);
+        // The layout is this stack's order: a node's inner children get
+        // consecutive slots, the last one's subtree follows. Measured and
+        // dropped (B, bounce rays, callgrind cache simulation with a 32 KiB
+        // L1 and a 512 KiB last level): depth-first orders with the first
+        // lane's, the largest-area or the smallest-area child right after
+        // its parent changed the last-level misses by -0.7..+0.0% (about 1.7
+        // per ray; the bench's bounce rays start at neighbouring pixels'
+        // hits and share most of their path), and wall-clock moved within
+        // noise. Lane orders (leaves first, then inner nodes, each by area,
+        // largest first; or by area alone), which set the occlusion order:
+        // B shadow traversal instructions -2.3 / -2.1%, but C +0.6%, T +0.3%,
+        // B bounce +1.2%; not a clear win.
+        // The wide nodes, moved to `self.nodes` (huge pages) when done.
+        let mut nodes8 = vec![EMPTY_NODE];
         let mut work = vec![(0u32, 0usize, 1usize)];
         let mut depth_max = 1;
         let mut kids = Vec::with_capacity(W);
@@ -649,8 +758,8 @@ impl WideBvh {
                     leaves.push((start, count));
                     self.add_leaf(&order[start..start + count], prims, &mut blocks)
                 } else {
-                    let child_slot = self.nodes.len();
-                    self.nodes.push(EMPTY_NODE);
+                    let child_slot = nodes8.len();
+                    nodes8.push(EMPTY_NODE);
                     work.push((c, child_slot, depth + 1));
                     child_slot as u32
                 };
@@ -661,9 +770,11 @@ impl WideBvh {
                 .enumerate()
                 .fold(0, |m, (i, &c)| m | (((c & (LEAF | MIXED)) == LEAF) as u32) << i);
             wide.live = wide.live_mask();
-            self.nodes[slot] = wide;
+            nodes8[slot] = wide;
         }
-        self.tris = Vec::with_capacity(blocks);
+        self.nodes = HugeBuf::from_slice(&nodes8);
+        drop(nodes8);
+        self.tris = HugeBuf::with_capacity(blocks);
         for (start, count) in leaves {
             self.fill_leaf(&order[start..start + count], prims);
         }
@@ -967,7 +1078,16 @@ impl WideBvh {
     /// there (a leaf block is 160 bytes aligned to 32: three cache lines).
     /// Prefetching the entered inner children too (four lines each) lost
     /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
-    /// -13..+4%, C camera -11..-13%).
+    /// -13..+4%, C camera -11..-13%). Skipping it when only one child is hit
+    /// (so a leaf entered at once is not prefetched; closest and occlusion)
+    /// cut B's traversal instructions by 5.2% on bounce and 4.5% on shadow
+    /// rays (callgrind) but ran slower: 7 interleaved rounds, ours/E1 bounce
+    /// 0.866 -> 0.854, shadow 0.831 -> 0.807. Presumably the early request
+    /// overlaps the branches before the leaf's own load; time follows memory
+    /// latency here more than instruction counts. Dropping the prefetch
+    /// altogether: ours/E1 camera / bounce / shadow -3 / -2 / -2% (3 rounds
+    /// of 5). Within noise: prefetching the node on top of the stack when
+    /// entering a leaf (B, 4 rounds: bounce -0.5%, shadow +1%).
     #[inline(always)]
     fn prefetch_leaves(&self, node: &Node8, mask: u32) {
         #[cfg(target_arch = "x86_64")]
