@@ -20,6 +20,20 @@ use super::*;
 /// AVX-512 (16-lane leaf filter), no gain (B and T -1%, C -7%, K -6%).
 const LEAF16_MIN_RAYS: u32 = 3;
 
+/// A closest-hit packet whose interval test enters at least this many
+/// children of a node traces that node's subtree with per-ray box tests
+/// (`WideBvh::closest_hybrid_in`, on AVX2): the packet is wide against the
+/// boxes there, and each ray enters few of the boxes the interval enters.
+/// Same-run `ours16` Mrays/s on camera rays (EPYC, AVX2, `LOFT_BENCH_CPU=3`,
+/// medians of 4 interleaved rounds, A/B/C/T/K), never -> 6: 6.7 -> 8.0,
+/// 15.7 -> 15.5, 35.9 -> 35.0, 37.4 -> 36.8, 44.5 -> 43.8; 5: A 8.2, B 15.3,
+/// C 34.5, T 36.1, K 44.9. Counting only the inner children entered (3, 4,
+/// 5), or switching only where every child is entered (3, 4, 6): A gained
+/// less (at most 8.3 with B 13.6, 7.7 with B unchanged). The whole camera
+/// stream as per-ray packets: A 7.3-7.7, B 12.2-12.7, T 30-31, K 36
+/// (against 6.1-7.0, 14.9-15.9, 37-39, 29-47).
+const LOOSE_MIN_CHILDREN: u32 = 6;
+
 /// Rays traced together by [`WideBvh::intersect_packet`].
 pub const PACKET: usize = 16;
 
@@ -698,6 +712,25 @@ impl WideBvh {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
                 let mut mask = test_node_interval(node, p, tmax, &mut tn);
+                #[cfg(target_arch = "x86_64")]
+                if !any
+                    && self.avx2
+                    && mask.count_ones() >= LOOSE_MIN_CHILDREN
+                    && self.stack_need <= STACK_SIZE
+                {
+                    // The packet is wide against these boxes: its rays go on
+                    // with their own box tests through this subtree.
+                    if shear.is_none() {
+                        shear = Some(p.shear());
+                    }
+                    let all = if p.n == PACKET { u32::MAX >> 16 } else { (1u32 << p.n) - 1 };
+                    let sh = shear.as_ref().and_then(|s| s.as_ref());
+                    // SAFETY: the CPU has AVX2 (checked at build); the stack
+                    // bound was checked just above.
+                    unsafe { self.closest_hybrid_in(cur, all, p, sh, &mut tmax_arr, best, &mut pre) };
+                    tmax = packet_tmax(&tmax_arr);
+                    mask = 0;
+                }
                 // All eight keys at once, each then stored whole (see
                 // `closest_generic`).
                 let keys: [u64; 8] = std::array::from_fn(|i| {
@@ -859,6 +892,49 @@ mod tests {
             }
         }
         assert!(checked > 1000, "too few children entered: {checked}");
+    }
+
+    /// Camera packets spread from narrow to wide cones (so the interval
+    /// test enters few children, or most, and the subtrees go on with
+    /// per-ray box tests: `LOOSE_MIN_CHILDREN`), aimed at the torus, some
+    /// at vertices, some segments ending before the surface: every ray gets
+    /// the single-ray hit (t, prim, uv bits).
+    #[test]
+    fn wide_camera_packets_match_single_rays() {
+        use crate::accel::scenes::bumpy_torus;
+        use crate::render::sampler::Sampler;
+        let prims = bumpy_torus(120, 60);
+        let w = WideBvh::build(&prims);
+        let mut s = Sampler::new(9, 0, 0, 0);
+        let mut u = |lo: f32, hi: f32| lo + (hi - lo) * s.next_1d();
+        let key = |h: &Option<Hit>| h.map(|h| (h.t.to_bits(), h.prim, h.uv.x.to_bits(), h.uv.y.to_bits()));
+        let mut hits = 0;
+        for k in 0..400 {
+            let o = Vec3::new(u(-0.3, 0.3), 2.2 + u(0.0, 0.5), 2.6);
+            let spread = [0.01, 0.1, 0.5, 2.0][k % 4];
+            let aim = Vec3::new(u(-1.0, 1.0), 0.0, u(-1.0, 1.0)) - o;
+            let rays: Vec<Ray> = (0..PACKET)
+                .map(|j| {
+                    let d = if j == 3 {
+                        let Primitive::Triangle(p) = prims[(k * 37) % prims.len()] else { unreachable!() };
+                        p[0] - o
+                    } else {
+                        aim + spread * Vec3::new(u(-1.0, 1.0), u(-1.0, 1.0), u(-1.0, 1.0))
+                    };
+                    // One sign per axis (else the packet is traced ray by ray).
+                    let d = Vec3::new(d.x.abs() * aim.x.signum(), -d.y.abs(), -d.z.abs());
+                    let tmax = if j % 5 == 0 { u(0.5, 3.0) } else { f32::INFINITY };
+                    Ray::new(o, d, 0.0, tmax)
+                })
+                .collect();
+            let mut got = [None; PACKET];
+            w.intersect_packet(&rays, &mut got);
+            for (r, g) in rays.iter().zip(&got) {
+                assert_eq!(key(g), key(&w.intersect(r)), "packet {k}: {r:?}");
+                hits += g.is_some() as usize;
+            }
+        }
+        assert!(hits > 2000, "rays should hit: {hits}");
     }
 
     /// The AVX2 transpose of a packet's rays gives the scalar copy's bits,

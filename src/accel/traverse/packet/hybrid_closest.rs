@@ -4,7 +4,8 @@
 //! rays, stack entries carrying the rays' mask and each ray's own entry
 //! distance (a ray whose hit is nearer than its own entry is dropped when
 //! the entry is popped), and subtrees entered by few rays finished ray by
-//! ray.
+//! ray. Camera packets trace the subtrees where their interval test is
+//! loose with it too (`closest_hybrid_in`, with `leaf8` at leaves).
 //!
 //! Per-ray entry distances on the stack instead of the child's least one
 //! (same-run ratios to `rtcIntersect16` on bounce rays, EPYC AVX2,
@@ -149,6 +150,34 @@ impl WideBvh {
         let mut best: [Best; PACKET] =
             std::array::from_fn(|j| Best { t: tmax[j], prim: u32::MAX, uv: Vec2::ZERO });
         let mut pre = LazyRayPre::new();
+        // SAFETY: the CPU has AVX2 (this function's feature).
+        unsafe { self.closest_hybrid_in(0, all, &p, None, &mut tmax, &mut best, &mut pre) };
+        for (j, o) in out.iter_mut().enumerate() {
+            let b = &best[j];
+            *o = (b.prim != u32::MAX).then_some(Hit { t: b.t, prim: b.prim, uv: b.uv });
+        }
+    }
+
+    /// The per-ray closest-hit traversal of the subtree `root` for the rays
+    /// in `rays_in` (which enter its box), updating their `best` and `tmax`
+    /// (`tmax[j] == best[j].t`). Shared by the scattered rays and the camera
+    /// packets' subtrees where the interval test is loose.
+    ///
+    /// # Safety
+    /// The CPU has AVX2, and `self.stack_need <= STACK_SIZE`. (Not a
+    /// `target_feature` function, so that it inlines into both AVX2 callers.)
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop, clippy::too_many_arguments)] // lane loops
+    pub(super) unsafe fn closest_hybrid_in(
+        &self,
+        root: u32,
+        rays_in: u32,
+        p: &Packet,
+        shear: Option<&PacketShear>,
+        tmax: &mut [f32; PACKET],
+        best: &mut [Best; PACKET],
+        pre: &mut LazyRayPre,
+    ) {
         let single = |n: &Node8, r: &RayPre, tmax: f32, tn: &mut [f32; 8]| unsafe {
             test_node_avx2::<true>(n, r, tmax, tn)
         };
@@ -161,7 +190,7 @@ impl WideBvh {
         let mut hits = [0u32; 8];
         let mut rows = [[0.0f32; PACKET]; 8];
         let mut sp = 0usize;
-        let (mut cur, mut rays_in) = (0u32, all);
+        let (mut cur, mut rays_in) = (root, rays_in);
         'outer: loop {
             if cur & LEAF == 0 && rays_in.count_ones() <= CLOSEST_SINGLE_MAX {
                 for j in Bits(rays_in) {
@@ -172,7 +201,7 @@ impl WideBvh {
             } else if cur & LEAF == 0 {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
-                let mask = unsafe { node_test_closest_avx2(node, &p, &tmax, rays_in, &mut hits, &mut rows) };
+                let mask = unsafe { node_test_closest_avx2(node, p, tmax, rays_in, &mut hits, &mut rows) };
                 if mask != 0 {
                     self.prefetch_leaves(node, mask);
                     if mask & (mask - 1) == 0 {
@@ -212,13 +241,26 @@ impl WideBvh {
                     continue 'outer;
                 }
             } else {
-                // (`leaf8` here measured worse than one by one; see
-                // `CLOSEST_SINGLE_MAX`.) The leaf's ranges decoded once,
+                // (`leaf8` here measured worse than one by one on scattered
+                // rays; see `CLOSEST_SINGLE_MAX`.) The leaf's ranges decoded once,
                 // not per ray (callgrind: render 32x32 16 spp 76.34 ->
                 // 75.55 M, this kernel 23.72 -> 22.93 M; accel bench K
                 // `ours16` bounce 26.82 -> 26.25 M).
+                // Camera packets (one permutation: `shear`) take `leaf8`.
+                let mut left = rays_in;
+                if let Some(sh) = shear
+                    && cur & MIXED == 0
+                    && left.count_ones() >= LEAF8_MIN_RAYS
+                {
+                    let g = halves_with(left, LEAF8_MIN_RAYS);
+                    if g != 0 {
+                        // SAFETY: the caller's CPU has AVX2.
+                        unsafe { self.leaf8(cur, p, sh, g, best, tmax, false) };
+                        left &= !g;
+                    }
+                }
                 let (tris, others) = self.leaf_slices(cur);
-                for j in Bits(rays_in) {
+                for j in Bits(left) {
                     let b = &mut best[j];
                     let mut lim = b.tmax_incl();
                     self.leaf_closest_in(tris, others, unsafe { pre.get_avx2(p.rays, j) }, b, &mut lim);
@@ -238,16 +280,12 @@ impl WideBvh {
                         entries.get_unchecked(sp).assume_init_ref(),
                     )
                 };
-                let live = m & unsafe { row_within_avx2(e, &tmax) };
+                let live = m & unsafe { row_within_avx2(e, tmax) };
                 if live != 0 {
                     (cur, rays_in) = (c, live);
                     break;
                 }
             }
-        }
-        for (j, o) in out.iter_mut().enumerate() {
-            let b = &best[j];
-            *o = (b.prim != u32::MAX).then_some(Hit { t: b.t, prim: b.prim, uv: b.uv });
         }
     }
 }
