@@ -112,7 +112,12 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
     // 64-byte aligned and each bounds row is 8 floats; AVX2 is enabled.
     unsafe {
         let rows = n.bounds.as_ptr() as *const f32;
-        let valid = nonempty_avx2(n);
+        // The children with a box (`Node8::live`). The `& 0xff` tells LLVM
+        // that `i < 8` below: without it each child paid bounds checks on
+        // `hits[i]` (closest-hit kernel +0.47% instructions on the render,
+        // callgrind 32², 16 spp, where the movemask this replaces gave the
+        // range).
+        let valid = n.live & 0xff;
         *hits = [0; 8];
         let far = _mm256_set1_ps(ROBUST_FAR);
         for h in 0..2 {
@@ -135,23 +140,6 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
             any |= ((m != 0) as u32) << i;
         }
         any
-    }
-}
-
-/// The children of `n` with a non-empty box (bit `i`): empty child lanes
-/// hold inverted boxes, which every ray misses, so the per-ray packet node
-/// tests skip them.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-pub(super) fn nonempty_avx2(n: &Node8) -> u32 {
-    use std::arch::x86_64::*;
-    let rows = n.bounds.as_ptr() as *const f32;
-    // SAFETY: `Node8` is 64-byte aligned and its first two bounds rows are
-    // 8 floats each; AVX2 is enabled.
-    unsafe {
-        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_load_ps(rows), _mm256_load_ps(rows.add(8))))
-            as u32
     }
 }
 
@@ -510,6 +498,7 @@ mod tests {
                     (node.bounds[2 * a][i], node.bounds[2 * a + 1][i]) = (lo, hi);
                 }
             }
+            node.live = node.live_mask();
             let rays: Vec<Ray> = (0..n)
                 .map(|j| {
                     let o = if j == 0 { o0 } else { Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0)) };

@@ -39,7 +39,8 @@ unsafe fn node_test_closest_avx2(
     // 64-byte aligned; AVX2 is enabled.
     unsafe {
         let bounds = n.bounds.as_ptr() as *const f32;
-        let valid = hybrid::nonempty_avx2(n);
+        // Children with a box; `& 0xff` as in `hybrid::node_test_avx2`.
+        let valid = n.live & 0xff;
         *hits = [0; 8];
         let far = _mm256_set1_ps(ROBUST_FAR);
         let inf = _mm256_set1_ps(f32::INFINITY);
