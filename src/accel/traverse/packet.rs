@@ -309,7 +309,9 @@ fn min_max16(x: &[f32; PACKET]) -> (f32, f32) {
 }
 
 /// The packet rays' [`RayPre`], each made when the ray first reaches a
-/// leaf.
+/// leaf. (Measured and dropped: 32-byte aligned slots, a 96-byte stride
+/// instead of 80 so no ray record straddles a cache line: camera +1-3%,
+/// shadow -3% on B, C, T and K, 3 interleaved rounds.)
 pub(super) struct LazyRayPre {
     pre: [MaybeUninit<RayPre>; PACKET],
     /// Bit `j`: `pre[j]` is written.

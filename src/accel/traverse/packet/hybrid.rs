@@ -189,6 +189,12 @@ pub(super) unsafe fn slabs8(
 /// 7: B 0.85, C 0.84, T 0.88, K 1.21; 3 and 5 within noise of 4. Leaves
 /// take `leaf16` from [`LEAF16_MIN_RAYS`] rays of one permutation; 2, 5 and
 /// never (5 rounds) were within noise of 3 (B 0.83-0.89, C 0.83-0.88, T 0.90-0.92).
+/// Re-tuned on A and B (3 interleaved rounds, `ours16`/`rtcOccluded16`):
+/// 2: A 1.01, B 0.94; 4: A 0.99, B 0.97; 6: A 0.97, B 0.96; 8: A 0.94,
+/// B 0.96 (within noise); 0 (never) A 0.88, 16 (every ray alone) A 0.76.
+/// Also dropped: the leaf's ranges decoded once for the rays tested one by
+/// one (as `hybrid_closest` does): this kernel +1.1% instructions on the
+/// render (callgrind 32², 16 spp, 5.95 -> 6.01 M).
 const SINGLE_MAX: u32 = 4;
 
 impl WideBvh {

@@ -121,6 +121,12 @@ unsafe fn row_within_avx2(row: &[f32; PACKET], tmax: &[f32; PACKET]) -> u32 {
 /// T 0.79, K 1.81; 6: B 0.80, C 0.75, T 0.82, K 1.83; 8: B 0.81, C 0.76,
 /// T 0.80, K 1.86, all with `leaf8` from 3 rays of a half; 4 with leaf
 /// triangles tested one ray at a time: B 0.83, C 0.80, T 0.83, K 1.83.
+/// Re-tuned on A and B (bounce, 3 interleaved rounds): 2: A 0.87, B 1.00;
+/// 4: A 0.86, B 1.07; 6: A 0.88, B 1.02; 8: A 0.86, B 1.04 (within noise);
+/// on A (2 more rounds) never 0.73, 16 (every ray alone from the root)
+/// 0.81-0.84, 4 0.86-0.88: the per-ray packets gain ~5-10% over single
+/// rays at the top of the tree; the rest of A's gap is the single-ray
+/// kernel's.
 const CLOSEST_SINGLE_MAX: u32 = 4;
 
 impl WideBvh {
