@@ -645,8 +645,8 @@ impl WideBvh {
         });
         self.with_stack(|stack| {
             #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
+            if self.avx2 && std::arch::is_x86_feature_detected!("popcnt") {
+                // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
                 unsafe { self.packet_avx2(p, &mut best, stack, any_hit) };
                 return;
             }
@@ -675,7 +675,13 @@ impl WideBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    /// With POPCNT too: `avx2` alone does not imply it, so every
+    /// `count_ones` in the packet kernels was a ~12-instruction bit
+    /// sequence (no `popcnt` in the whole binary). With it, the render
+    /// (callgrind 32², 16 spp) 74.59 -> 74.38 M, the K camera packets
+    /// 24.23 -> 23.66 M; `ours16` Mrays/s +1-5% (4 interleaved rounds;
+    /// B shadow 7.13 -> 7.47, T shadow 8.41 -> 8.66, K camera 53.2 -> 54.2).
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn packet_avx2(
         &self,
         p: &Packet,

@@ -239,8 +239,8 @@ impl WideBvh {
                 return unsafe { self.hybrid_avx512(&l, stack) };
             }
             #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
+            if self.avx2 && std::arch::is_x86_feature_detected!("popcnt") {
+                // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
                 return unsafe { self.hybrid_avx2(&l, stack) };
             }
             self.hybrid_generic(&l, stack, node_test_portable, test_node_portable)
@@ -262,7 +262,7 @@ impl WideBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn hybrid_avx2(&self, l: &Lanes, stack: &mut [MaybeUninit<u64>]) -> u32 {
         self.hybrid_generic(
             l,

@@ -136,8 +136,13 @@ impl WideBvh {
     pub fn intersect_scattered(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         assert!(rays.len() <= PACKET && out.len() == rays.len());
         #[cfg(target_arch = "x86_64")]
-        if self.avx2 && !self.nodes.is_empty() && !rays.is_empty() && self.stack_need <= STACK_SIZE {
-            // SAFETY: the CPU has AVX2 (checked at build).
+        if self.avx2
+            && std::arch::is_x86_feature_detected!("popcnt")
+            && !self.nodes.is_empty()
+            && !rays.is_empty()
+            && self.stack_need <= STACK_SIZE
+        {
+            // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
             unsafe { self.closest_hybrid_avx2(rays, out) };
             return;
         }
@@ -147,7 +152,7 @@ impl WideBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     #[allow(clippy::needless_range_loop)] // lane loops
     unsafe fn closest_hybrid_avx2(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         let p = Packet::make_with(rays, true, false, true).expect("any signs");
