@@ -112,7 +112,12 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
     // 64-byte aligned and each bounds row is 8 floats; AVX2 is enabled.
     unsafe {
         let rows = n.bounds.as_ptr() as *const f32;
-        let valid = nonempty_avx2(n);
+        // The children with a box (`Node8::live`). The `& 0xff` tells LLVM
+        // that `i < 8` below: without it each child paid bounds checks on
+        // `hits[i]` (closest-hit kernel +0.47% instructions on the render,
+        // callgrind 32², 16 spp, where the movemask this replaces gave the
+        // range).
+        let valid = n.live & 0xff;
         *hits = [0; 8];
         let far = _mm256_set1_ps(ROBUST_FAR);
         for h in 0..2 {
@@ -135,23 +140,6 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
             any |= ((m != 0) as u32) << i;
         }
         any
-    }
-}
-
-/// The children of `n` with a non-empty box (bit `i`): empty child lanes
-/// hold inverted boxes, which every ray misses, so the per-ray packet node
-/// tests skip them.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-pub(super) fn nonempty_avx2(n: &Node8) -> u32 {
-    use std::arch::x86_64::*;
-    let rows = n.bounds.as_ptr() as *const f32;
-    // SAFETY: `Node8` is 64-byte aligned and its first two bounds rows are
-    // 8 floats each; AVX2 is enabled.
-    unsafe {
-        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_load_ps(rows), _mm256_load_ps(rows.add(8))))
-            as u32
     }
 }
 
@@ -201,6 +189,12 @@ pub(super) unsafe fn slabs8(
 /// 7: B 0.85, C 0.84, T 0.88, K 1.21; 3 and 5 within noise of 4. Leaves
 /// take `leaf16` from [`LEAF16_MIN_RAYS`] rays of one permutation; 2, 5 and
 /// never (5 rounds) were within noise of 3 (B 0.83-0.89, C 0.83-0.88, T 0.90-0.92).
+/// Re-tuned on A and B (3 interleaved rounds, `ours16`/`rtcOccluded16`):
+/// 2: A 1.01, B 0.94; 4: A 0.99, B 0.97; 6: A 0.97, B 0.96; 8: A 0.94,
+/// B 0.96 (within noise); 0 (never) A 0.88, 16 (every ray alone) A 0.76.
+/// Also dropped: the leaf's ranges decoded once for the rays tested one by
+/// one (as `hybrid_closest` does): this kernel +1.1% instructions on the
+/// render (callgrind 32², 16 spp, 5.95 -> 6.01 M).
 const SINGLE_MAX: u32 = 4;
 
 impl WideBvh {
@@ -245,8 +239,8 @@ impl WideBvh {
                 return unsafe { self.hybrid_avx512(&l, stack) };
             }
             #[cfg(target_arch = "x86_64")]
-            if self.avx2 {
-                // SAFETY: the CPU has AVX2 (checked at build).
+            if self.avx2 && std::arch::is_x86_feature_detected!("popcnt") {
+                // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
                 return unsafe { self.hybrid_avx2(&l, stack) };
             }
             self.hybrid_generic(&l, stack, node_test_portable, test_node_portable)
@@ -268,7 +262,7 @@ impl WideBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn hybrid_avx2(&self, l: &Lanes, stack: &mut [MaybeUninit<u64>]) -> u32 {
         self.hybrid_generic(
             l,
@@ -510,6 +504,7 @@ mod tests {
                     (node.bounds[2 * a][i], node.bounds[2 * a + 1][i]) = (lo, hi);
                 }
             }
+            node.live = node.live_mask();
             let rays: Vec<Ray> = (0..n)
                 .map(|j| {
                     let o = if j == 0 { o0 } else { Vec3::new(u(-2.0, 2.0), u(-2.0, 2.0), u(-2.0, 2.0)) };
