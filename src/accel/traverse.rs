@@ -322,7 +322,7 @@ impl RayPre {
     /// # Safety
     /// The CPU has AVX2.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     #[inline]
     unsafe fn new_avx2(ray: &Ray) -> RayPre {
         use std::arch::x86_64::*;
@@ -877,7 +877,7 @@ impl WideBvh {
     /// two sessions of 5 and 7 interleaved rounds, ratios to Embree, B
     /// -3..+7%, C -10..+9%, T -5..+3%, K -4..-16%; no consistent gain.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
@@ -885,7 +885,7 @@ impl WideBvh {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
@@ -1215,11 +1215,14 @@ fn has_avx512() -> bool {
     }
 }
 
-/// Whether this CPU has AVX2 (also chooses the renderer's AVX2 tile code).
+/// Whether this CPU has AVX2 and POPCNT (every AVX2 CPU has both), which
+/// every `avx2,popcnt` kernel needs (also chooses the renderer's AVX2 tile
+/// code). `avx2` alone does not let LLVM emit `popcnt`: every `count_ones`
+/// in those kernels was a bit-twiddling sequence.
 pub(crate) fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("popcnt")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -1232,7 +1235,7 @@ pub(crate) fn has_avx2() -> bool {
 // hit mask and writes the entry distances.
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
     use std::arch::x86_64::*;

@@ -987,7 +987,7 @@ fn render_tile_dispatch(avx2: bool, tile: &Tile, acc: &mut TileAcc, scratch: &mu
 /// SSE operations get VEX three-operand forms. No FMA (Rust never fuses
 /// `a * b + c`, so every result is the same bits as the portable copy).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 fn render_tile_avx2(tile: &Tile, acc: &mut TileAcc, scratch: &mut TileScratch) {
     render_tile(tile, acc, scratch);
 }

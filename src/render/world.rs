@@ -593,7 +593,7 @@ struct Avx2Samples {
 /// # Safety
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn sample8_avx2_core(
     light: &MeshLight,
@@ -678,7 +678,7 @@ unsafe fn sample8_avx2_core(
 /// # Safety
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline(never)]
 unsafe fn sample8_avx2_lanes(
     light: &MeshLight,
@@ -711,7 +711,7 @@ unsafe fn sample8_avx2_lanes(
 /// # Safety
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline(never)]
 unsafe fn sample8_avx2(
     light: &MeshLight,

@@ -235,7 +235,7 @@ const RAY_IS_8_FLOATS: bool = std::mem::size_of::<Ray>() == 32
 /// profile as above (T, `ours16:camera`): `rays_to_soa` was 2.8% of the
 /// samples, a quarter of them on the scalar moves' loads and stores.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 unsafe fn rays_to_soa_avx2(
     rays: &[Ray],
     o: &mut [[f32; PACKET]; 3],
@@ -645,8 +645,8 @@ impl WideBvh {
         });
         self.with_stack(|stack| {
             #[cfg(target_arch = "x86_64")]
-            if self.avx2 && std::arch::is_x86_feature_detected!("popcnt") {
-                // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
+            if self.avx2 {
+                // SAFETY: the CPU has AVX2 and POPCNT (checked at build).
                 unsafe { self.packet_avx2(p, &mut best, stack, any_hit) };
                 return;
             }
@@ -950,7 +950,7 @@ mod tests {
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn ray_transpose_matches_the_scalar_copy() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
+        if !has_avx2() {
             return;
         }
         const { assert!(RAY_IS_8_FLOATS) };

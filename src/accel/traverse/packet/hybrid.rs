@@ -103,7 +103,7 @@ unsafe fn node_test_avx512(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8])
 /// is monotone, so the smaller product is the one the sign selects (equal
 /// values where they tie, so the same comparisons and the same mask).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -> u32 {
     use std::arch::x86_64::*;
@@ -152,7 +152,7 @@ unsafe fn node_test_avx2(n: &Node8, l: &Lanes, live: u32, hits: &mut [u32; 8]) -
 /// # Safety
 /// AVX2; `rows` points at a `Node8`'s bounds (6 rows of 8 floats).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 pub(super) unsafe fn slabs8(
     rows: *const f32,
@@ -239,8 +239,8 @@ impl WideBvh {
                 return unsafe { self.hybrid_avx512(&l, stack) };
             }
             #[cfg(target_arch = "x86_64")]
-            if self.avx2 && std::arch::is_x86_feature_detected!("popcnt") {
-                // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
+            if self.avx2 {
+                // SAFETY: the CPU has AVX2 and POPCNT (checked at build).
                 return unsafe { self.hybrid_avx2(&l, stack) };
             }
             self.hybrid_generic(&l, stack, node_test_portable, test_node_portable)

@@ -24,7 +24,7 @@ use super::*;
 /// or are not live). The operations of `node_test_avx2` in `hybrid` (so each
 /// ray's single-ray mask).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn node_test_closest_avx2(
     n: &Node8,
@@ -78,7 +78,7 @@ unsafe fn node_test_closest_avx2(
 
 /// The least of the 16 lanes of `row` (no NaN).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn row_min_avx2(row: &[f32; PACKET]) -> f32 {
     use std::arch::x86_64::*;
@@ -95,7 +95,7 @@ unsafe fn row_min_avx2(row: &[f32; PACKET]) -> f32 {
 /// The rays `j` with `row[j] <= tmax[j] * ROBUST_FAR` (their box entry is
 /// not past their current hit).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn row_within_avx2(row: &[f32; PACKET], tmax: &[f32; PACKET]) -> u32 {
     use std::arch::x86_64::*;
@@ -136,13 +136,8 @@ impl WideBvh {
     pub fn intersect_scattered(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
         assert!(rays.len() <= PACKET && out.len() == rays.len());
         #[cfg(target_arch = "x86_64")]
-        if self.avx2
-            && std::arch::is_x86_feature_detected!("popcnt")
-            && !self.nodes.is_empty()
-            && !rays.is_empty()
-            && self.stack_need <= STACK_SIZE
-        {
-            // SAFETY: the CPU has AVX2 (checked at build) and POPCNT.
+        if self.avx2 && !self.nodes.is_empty() && !rays.is_empty() && self.stack_need <= STACK_SIZE {
+            // SAFETY: the CPU has AVX2 and POPCNT (checked at build).
             unsafe { self.closest_hybrid_avx2(rays, out) };
             return;
         }

@@ -29,7 +29,7 @@ impl WideBvh {
     /// Closest hits update `best` and `tmax`; with `any`, an occluded ray
     /// gets `t = -inf`.
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,popcnt")]
     #[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // lane loops
     pub(super) fn leaf8(
         &self,
