@@ -1272,6 +1272,18 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
         // render 32x32 16 spp 85.41 -> 85.22 M. 8 interleaved rounds, ours/E1:
         // camera A/C/T 0.87/1.01/1.02 -> 0.90/1.05/1.07, bounce and shadow
         // within +-0.02 (A-T).
+        //
+        // Measured and dropped: one FMA per plane, `b * rdir + (-o * rdir)`
+        // as Embree does, made conservative by `-o * rdir` moved one ulp to
+        // the safe side per plane (12 fewer vector operations per node with
+        // sign-chosen rows). 4-5 interleaved rounds, ours/E1, B/C: with the
+        // sign-chosen rows at per-ray offsets, camera 0.90/1.05 ->
+        // 0.85/0.95, bounce 0.88/0.89 -> 0.84/0.86, shadow 0.86/0.89 ->
+        // 0.88/0.91 (LLVM kept the nine broadcasts and three row offsets on
+        // the stack; callgrind camera +6%); with these fixed rows and two
+        // addends per axis, all within +-0.02. One shared rounding bound for
+        // the three axes instead is not usable: a zero direction component
+        // (reciprocal 1e30) makes it huge.
         let (x0, x1) = (slab!(0, 0), slab!(1, 0));
         let (y0, y1) = (slab!(2, 1), slab!(3, 1));
         let (z0, z1) = (slab!(4, 2), slab!(5, 2));
@@ -1570,6 +1582,144 @@ mod tests {
             lanes += kids;
         }
         assert!(hits as usize > lanes / 10 && (hits as usize) < lanes, "{hits} of {lanes} lanes hit");
+    }
+
+    /// Both node tests against the exact slab test in f64 of the ray's own
+    /// direction: conservative (every child the ray meets within
+    /// `[tmin, tmax]` is in the mask, with an entry distance no later than
+    /// the exact one up to Ize's relative error), and tight (few children
+    /// it does not meet); over random boxes, empty lanes, flat boxes, boxes
+    /// with the origin on a plane, every sign of the direction (zeros,
+    /// negative zeros, tiny), far origins and `tmin`/`tmax` cuts. Lanes
+    /// whose answer depends on a zero direction with the origin exactly on
+    /// a plane are not checked.
+    #[test]
+    fn the_node_tests_are_conservative_and_tight() {
+        let mut rnd = signed_unit_rng(0x2545_f491_4f6c_dd1d);
+        let dirs = [0.0f32, -0.0, 0.7, -0.7, 1e-31, -2.0];
+        let (mut hits, mut lanes, mut loose) = (0, 0, [0u32; 2]);
+        for round in 0..6000 {
+            let shift = if round % 5 == 4 { 1000.0 } else { 0.0 };
+            let o = Vec3::new(rnd(), rnd(), rnd()) + Vec3::splat(shift);
+            let mut n = EMPTY_NODE;
+            let kids = 1 + round % 8;
+            for i in 0..kids {
+                for a in 0..3 {
+                    let (p, q) = (2.0 * rnd() + shift, 2.0 * rnd() + shift);
+                    let (mut lo, mut hi) = (p.min(q), p.max(q));
+                    match (round + i + a) % 9 {
+                        0 => hi = lo,
+                        1 => lo = o[a],
+                        2 => (lo, hi) = (o[a], o[a]),
+                        _ => {}
+                    }
+                    n.bounds[2 * a][i] = lo;
+                    n.bounds[2 * a + 1][i] = hi;
+                }
+            }
+            n.live = n.live_mask();
+            let d = if round % 3 == 0 {
+                Vec3::new(dirs[round % 6], dirs[(round / 6) % 6], dirs[(round / 36) % 6])
+            } else {
+                Vec3::new(rnd(), rnd(), rnd())
+            };
+            let (tmin, tmax) = match round % 4 {
+                0 => (0.0, f32::INFINITY),
+                1 => (0.0, 0.5),
+                2 => (0.3, 2.0),
+                _ => (1e-4, 1e4),
+            };
+            let ray = Ray { o, d, tmin, tmax };
+            let mut results = vec![];
+            let r = RayPre::new(&ray);
+            let mut tn = [0.0f32; 8];
+            results.push((test_node_portable(&n, &r, tmax, &mut tn), tn));
+            #[cfg(target_arch = "x86_64")]
+            if has_avx2() {
+                // SAFETY: checked.
+                let r = unsafe { RayPre::new_avx2(&ray) };
+                // SAFETY: checked.
+                results.push((unsafe { test_node_avx2::<true>(&n, &r, tmax, &mut tn) }, tn));
+            }
+            for (k, (m, _)) in results.iter().enumerate() {
+                assert_eq!(m >> kids, 0, "round {round} test {k}: an empty lane hit");
+            }
+            for i in 0..kids {
+                // (An inverted box, `lo > hi` from the origin cases above, is
+                // no box of a tree: the empty lanes' `+inf..-inf` are the only
+                // inverted ones there.)
+                if n.live >> i & 1 == 0 {
+                    continue;
+                }
+                // The exact interval through the box grown by `grow` times
+                // each axis's largest coordinate magnitude, or `None` where
+                // it is undetermined.
+                let exact = |grow: f64| {
+                    let (mut t0, mut t1, mut big) = (tmin as f64, tmax as f64, 0.0f64);
+                    for a in 0..3 {
+                        let (lo, hi) = (n.bounds[2 * a][i] as f64, n.bounds[2 * a + 1][i] as f64);
+                        let (oa, da) = (o[a] as f64, d[a] as f64);
+                        let g = grow * oa.abs().max(lo.abs()).max(hi.abs());
+                        let (lo, hi) = (lo - g, hi + g);
+                        if da == 0.0 {
+                            if oa == lo || oa == hi {
+                                return None;
+                            }
+                            if oa < lo || oa > hi {
+                                (t0, t1) = (f64::INFINITY, f64::NEG_INFINITY);
+                            }
+                            continue;
+                        }
+                        let (p, q) = ((lo - oa) / da, (hi - oa) / da);
+                        t0 = t0.max(p.min(q));
+                        t1 = t1.min(p.max(q));
+                        big = big.max(p.abs().max(q.abs()).min(1e30));
+                    }
+                    Some((t0, t1, big))
+                };
+                // Tight: a reported child meets the box grown by a few ulps
+                // of its coordinates (room for an FMA form's `o * rdir`
+                // bounds, which move each plane by about one ulp of the
+                // origin); not for a
+                // direction of zeros and tiny components, which the clamped
+                // reciprocals (1e30) do not stop at any `tmax`.
+                if d.abs().max_element() > 1e-20
+                    && let Some((t0, t1, _)) = exact(4.0 * f32::EPSILON as f64)
+                {
+                    for (k, (m, _)) in results.iter().enumerate() {
+                        let got = m >> i & 1 == 1;
+                        assert!(
+                            !got || t0 <= t1 + 1e-6 * t1.abs() + 1e-30,
+                            "round {round} lane {i} test {k}: hit, but misses [{t0}, {t1}] {n:?} {ray:?}"
+                        );
+                    }
+                }
+                let Some((t0, t1, big)) = exact(0.0) else { continue };
+                let meets = t0 <= t1;
+                for (k, (m, tn)) in results.iter().enumerate() {
+                    let got = m >> i & 1 == 1;
+                    assert!(
+                        !meets || got,
+                        "round {round} lane {i} test {k}: missed [{t0}, {t1}] {n:?} {ray:?}"
+                    );
+                    if meets {
+                        let tol = 1e-6 * big.max(t0.abs()) + 1e-30;
+                        assert!(
+                            tn[i] as f64 <= t0 + tol,
+                            "round {round} lane {i} test {k}: entry {} > {t0}",
+                            tn[i]
+                        );
+                    }
+                    loose[k] += (got && !meets) as u32;
+                }
+                hits += meets as u32;
+                lanes += 1;
+            }
+        }
+        assert!(hits > lanes / 10 && hits < lanes, "{hits} of {lanes} lanes hit");
+        // Children reported that the exact test misses (all within the
+        // grown boxes above): a small share.
+        assert!(loose.iter().all(|&l| l < lanes / 100), "{loose:?} loose of {lanes} lanes");
     }
 
     /// `tri4_lanes` per lane against `intersect_triangle`: a lane without a
