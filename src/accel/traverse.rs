@@ -1026,7 +1026,10 @@ impl WideBvh {
     /// entered in node order, not nearest first: sorting them
     /// by entry distance as in `closest_generic` lost on shadow rays (two
     /// sessions of 5 and 7 interleaved rounds, ratio to Embree: B 0.95-1.00,
-    /// C 0.99-1.03, T 0.88-0.91, K 0.87-0.96).
+    /// C 0.99-1.03, T 0.88-0.91, K 0.87-0.96). Testing a node's triangle
+    /// leaves at once, before its inner children are entered, lost too (5
+    /// interleaved rounds, ours/E1 A/B/C/T 0.85/0.87/0.92/0.96 ->
+    /// 0.83/0.85/0.90/0.95; K 1.66 -> 1.76).
     #[inline(always)]
     fn occluded_generic(
         &self,
