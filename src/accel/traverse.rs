@@ -1283,10 +1283,12 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
         // sign-chosen rows at per-ray offsets, camera 0.90/1.05 ->
         // 0.85/0.95, bounce 0.88/0.89 -> 0.84/0.86, shadow 0.86/0.89 ->
         // 0.88/0.91 (LLVM kept the nine broadcasts and three row offsets on
-        // the stack; callgrind camera +6%); with these fixed rows and two
-        // addends per axis, all within +-0.02. One shared rounding bound for
-        // the three axes instead is not usable: a zero direction component
-        // (reciprocal 1e30) makes it huge.
+        // the stack; callgrind camera +6%); the same with the leaf tests out
+        // of line (then all nine broadcasts stay in registers; 6 rounds,
+        // A-T): camera +1..+3%, bounce -2..-7%, shadow -1..-5%; with these
+        // fixed rows and two addends per axis, all within +-0.02. One shared
+        // rounding bound for the three axes instead is not usable: a zero
+        // direction component (reciprocal 1e30) makes it huge.
         let (x0, x1) = (slab!(0, 0), slab!(1, 0));
         let (y0, y1) = (slab!(2, 1), slab!(3, 1));
         let (z0, z1) = (slab!(4, 2), slab!(5, 2));
