@@ -550,7 +550,8 @@ impl WideBvh {
     // Embree's builder: 1 per node test and 1 per 4-triangle block; another
     // primitive (sphere, patch piece) counts as 2 blocks.
     //
-    // Measured and dropped (kernel3, ae93a78): charging half a node test
+    // Measured and dropped on every node (kernel3, ae93a78; now charged
+    // below 1/64 of the root's area, see `C_SPLIT`): charging half a node test
     // per binary split spread over a wide node's slots packs leaves fuller
     // (B: 2.65 -> 3.3 triangles per block) and sped bounce rays on A-T up
     // by 0-14% of Embree, but a room seen from inside (the Cornell box,
@@ -573,9 +574,28 @@ impl WideBvh {
         const C_NODE: f32 = 1.0;
         const C_BLOCK: f32 = 1.0;
         const C_OTHER: f32 = 2.0;
+        // Opening a BVH2 node into two or more wide-node slots costs
+        // `C_SPLIT` times its area (a traversal step of a binary split in a
+        // top-down SAH: each entered slot is keyed, sorted, pushed and
+        // popped), but only for nodes smaller than `1 / SPLIT_BELOW` of the
+        // root's area. The charge packs leaves fuller (ae93a78 found it on
+        // all nodes; reverted in ef47faf for the renderer's Cornell box).
+        // Where a node's box spans a good part of the scene, as a room's
+        // walls seen from inside it, its leaves are entered by most rays
+        // whatever the SAH says, and fuller leaves there cost: the render
+        // bench (Cornell box 128² 64 spp) ran 1.87 -> 1.57 Msamples/s with
+        // the charge on every node, 1.87 -> 1.90 with it below 1/64 (2
+        // rounds; 1/16: 1.84). 5 interleaved rounds, ours/E1 camera / bounce
+        // / shadow: A 0.90 / 0.88 / 0.87 -> 0.93 / 0.91 / 0.91 (0.94 / 0.92 /
+        // 0.93 on every node), B 0.90 / 0.89 / 0.88 -> 0.91 / 0.88 / 0.89,
+        // C and T within +-0.02; ours16/E16 camera A 1.14 -> 1.22, B 1.12 ->
+        // 1.17. The hits do not depend on the tree.
+        const C_SPLIT: f32 = 0.5;
+        const SPLIT_BELOW: f32 = 64.0;
         const MAX_LEAF_TRIS: u32 = 8;
         const MAX_LEAF_OTHERS: u32 = 4;
         let nodes = &bvh2.nodes;
+        let split_area = nodes[0].aabb().half_area() / SPLIT_BELOW;
         let len = nodes.len();
         // Per slot count: 0 = as with one slot fewer, else the left child's
         // slots. `leaf[n]`: with one slot, `n` is a leaf (inner nodes: of
@@ -634,12 +654,13 @@ impl WideBvh {
             }
             let (l, r) = (vals.pop().expect("left child"), vals.pop().expect("right child"));
             let (tris, others) = (l.tris + r.tris, l.others + r.others);
+            let split_charge = if area < split_area { area * C_SPLIT } else { 0.0 };
             // Distribute i + 1 slots over the two children.
             let mut dist = [f32::INFINITY; W];
             let mut dist_k = [0u8; W];
             for i in 1..W {
                 for k in 0..i {
-                    let c = l.cost[k] + r.cost[i - 1 - k];
+                    let c = l.cost[k] + r.cost[i - 1 - k] + split_charge;
                     if c < dist[i] {
                         dist[i] = c;
                         dist_k[i] = k as u8 + 1;
