@@ -1542,6 +1542,45 @@ mod tests {
         }
     }
 
+    /// A node and a ray for the node-test tests, case `round`: `kids`
+    /// random child boxes (some flat, some with the origin on a plane),
+    /// the rest empty, all moved by `shift`; every third direction made of
+    /// zeros, negative zeros, tiny and plain components, and one of four
+    /// `tmin`/`tmax` cuts. Returns the node, its child count and the ray.
+    fn random_node_case(rnd: &mut impl FnMut() -> f32, round: usize, shift: f32) -> (Node8, usize, Ray) {
+        let dirs = [0.0f32, -0.0, 0.7, -0.7, 1e-31, -2.0];
+        let o = Vec3::new(rnd(), rnd(), rnd()) + Vec3::splat(shift);
+        let mut n = EMPTY_NODE;
+        let kids = 1 + round % 8;
+        for i in 0..kids {
+            for a in 0..3 {
+                let (p, q) = (2.0 * rnd() + shift, 2.0 * rnd() + shift);
+                let (mut lo, mut hi) = (p.min(q), p.max(q));
+                match (round + i + a) % 9 {
+                    0 => hi = lo,
+                    1 => lo = o[a],
+                    2 => (lo, hi) = (o[a], o[a]),
+                    _ => {}
+                }
+                n.bounds[2 * a][i] = lo;
+                n.bounds[2 * a + 1][i] = hi;
+            }
+        }
+        n.live = n.live_mask();
+        let d = if round.is_multiple_of(3) {
+            Vec3::new(dirs[round % 6], dirs[(round / 6) % 6], dirs[(round / 36) % 6])
+        } else {
+            Vec3::new(rnd(), rnd(), rnd())
+        };
+        let (tmin, tmax) = match round % 4 {
+            0 => (0.0, f32::INFINITY),
+            1 => (0.0, 0.5),
+            2 => (0.3, 2.0),
+            _ => (1e-4, 1e4),
+        };
+        (n, kids, Ray { o, d, tmin, tmax })
+    }
+
     /// `test_node_avx2` (both forms) against `test_node_portable`: the same
     /// mask, and the same entry distances on hit lanes (up to the sign of
     /// an exact zero, which no comparison sees), over random boxes, empty
@@ -1554,39 +1593,11 @@ mod tests {
             return;
         }
         let mut rnd = signed_unit_rng(0x2545_f491_4f6c_dd1d);
-        let dirs = [0.0f32, -0.0, 0.7, -0.7, 1e-31, -2.0];
         let (mut hits, mut lanes) = (0, 0);
         for round in 0..3000 {
-            let o = Vec3::new(rnd(), rnd(), rnd());
-            let mut n = EMPTY_NODE;
-            let kids = 1 + round % 8;
-            for i in 0..kids {
-                for a in 0..3 {
-                    let (p, q) = (2.0 * rnd(), 2.0 * rnd());
-                    let (mut lo, mut hi) = (p.min(q), p.max(q));
-                    match (round + i + a) % 9 {
-                        0 => hi = lo,
-                        1 => lo = o[a],
-                        2 => (lo, hi) = (o[a], o[a]),
-                        _ => {}
-                    }
-                    n.bounds[2 * a][i] = lo;
-                    n.bounds[2 * a + 1][i] = hi;
-                }
-            }
-            n.live = n.live_mask();
-            let d = if round % 3 == 0 {
-                Vec3::new(dirs[round % 6], dirs[(round / 6) % 6], dirs[(round / 36) % 6])
-            } else {
-                Vec3::new(rnd(), rnd(), rnd())
-            };
-            let (tmin, tmax) = match round % 4 {
-                0 => (0.0, f32::INFINITY),
-                1 => (0.0, 0.5),
-                2 => (0.3, 2.0),
-                _ => (1e-4, 1e4),
-            };
-            let r = RayPre::new(&Ray { o, d, tmin, tmax });
+            let (n, kids, ray) = random_node_case(&mut rnd, round, 0.0);
+            let tmax = ray.tmax;
+            let r = RayPre::new(&ray);
             let mut want = [0.0f32; 8];
             let m = test_node_portable(&n, &r, tmax, &mut want);
             for fold in [false, true] {
@@ -1622,40 +1633,11 @@ mod tests {
     #[test]
     fn the_node_tests_are_conservative_and_tight() {
         let mut rnd = signed_unit_rng(0x2545_f491_4f6c_dd1d);
-        let dirs = [0.0f32, -0.0, 0.7, -0.7, 1e-31, -2.0];
         let (mut hits, mut lanes, mut loose) = (0, 0, [0u32; 2]);
         for round in 0..6000 {
             let shift = if round % 5 == 4 { 1000.0 } else { 0.0 };
-            let o = Vec3::new(rnd(), rnd(), rnd()) + Vec3::splat(shift);
-            let mut n = EMPTY_NODE;
-            let kids = 1 + round % 8;
-            for i in 0..kids {
-                for a in 0..3 {
-                    let (p, q) = (2.0 * rnd() + shift, 2.0 * rnd() + shift);
-                    let (mut lo, mut hi) = (p.min(q), p.max(q));
-                    match (round + i + a) % 9 {
-                        0 => hi = lo,
-                        1 => lo = o[a],
-                        2 => (lo, hi) = (o[a], o[a]),
-                        _ => {}
-                    }
-                    n.bounds[2 * a][i] = lo;
-                    n.bounds[2 * a + 1][i] = hi;
-                }
-            }
-            n.live = n.live_mask();
-            let d = if round % 3 == 0 {
-                Vec3::new(dirs[round % 6], dirs[(round / 6) % 6], dirs[(round / 36) % 6])
-            } else {
-                Vec3::new(rnd(), rnd(), rnd())
-            };
-            let (tmin, tmax) = match round % 4 {
-                0 => (0.0, f32::INFINITY),
-                1 => (0.0, 0.5),
-                2 => (0.3, 2.0),
-                _ => (1e-4, 1e4),
-            };
-            let ray = Ray { o, d, tmin, tmax };
+            let (n, kids, ray) = random_node_case(&mut rnd, round, shift);
+            let Ray { o, d, tmin, tmax } = ray;
             let mut results = vec![];
             let r = RayPre::new(&ray);
             let mut tn = [0.0f32; 8];
