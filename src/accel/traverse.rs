@@ -284,6 +284,7 @@ unsafe fn insert_sorted(stack: &mut [MaybeUninit<u64>], base: usize, sp: &mut us
 /// 16 spp 77.40 -> 76.34 M instructions (`closest_hybrid_avx2` 24.61 ->
 /// 23.72 M); accel bench B single-ray bounce 111.80 -> 110.12 M, K
 /// `ours16` bounce 27.70 -> 26.82 M.
+#[derive(Clone, Copy)]
 struct RayPre {
     ray: Ray,
     shear: RayShear,
@@ -910,7 +911,15 @@ impl WideBvh {
     unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
-        self.occluded_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) })
+        self.with_stack(|stack| {
+            self.occluded_generic(
+                0,
+                &r,
+                stack,
+                |r| unsafe { NodeRay::new::<false, true>(r) },
+                |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
+            )
+        })
     }
 
     #[inline(always)]
@@ -926,7 +935,9 @@ impl WideBvh {
 
     #[inline(always)]
     fn occluded_with(&self, r: &RayPre, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
-        self.with_stack(|stack| self.occluded_generic(0, r, stack, test))
+        self.with_stack(|stack| {
+            self.occluded_generic(0, r, stack, |_| (), |n, _, tmax, tn| test(n, r, tmax, tn))
+        })
     }
 
     #[inline(always)]
@@ -1050,49 +1061,63 @@ impl WideBvh {
     /// C 0.99-1.03, T 0.88-0.91, K 0.87-0.96). Testing a node's triangle
     /// leaves at once, before its inner children are entered, lost too (5
     /// interleaved rounds, ours/E1 A/B/C/T 0.85/0.87/0.92/0.96 ->
-    /// 0.83/0.85/0.90/0.95; K 1.66 -> 1.76).
+    /// 0.83/0.85/0.90/0.95; K 1.66 -> 1.76). `prep` makes the node-test
+    /// operands `test` takes, each time the traversal returns to inner
+    /// nodes.
     #[inline(always)]
-    fn occluded_generic(
+    fn occluded_generic<P>(
         &self,
         root: u32,
         r: &RayPre,
         stack: &mut [MaybeUninit<u64>],
-        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+        prep: impl Fn(&RayPre) -> P,
+        test: impl Fn(&Node8, &P, f32, &mut [f32; 8]) -> u32,
     ) -> bool {
         let tmax = r.ray.tmax;
         let mut sp = 0usize;
         let mut cur = root;
         let mut tn = [0.0f32; 8];
+        macro_rules! pop {
+            () => {
+                if sp == 0 {
+                    return false;
+                }
+                sp -= 1;
+                // SAFETY: entries below `sp` were written above.
+                cur = unsafe { stack.get_unchecked(sp).assume_init() } as u32;
+            };
+        }
         loop {
-            if cur & LEAF == 0 {
+            // The inner nodes in a loop of their own, entered after each
+            // leaf: `prep` makes the node-test operands there (see
+            // `NodeRay::new`).
+            let p = prep(r);
+            while cur & LEAF == 0 {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
-                let mut mask = test(node, r, tmax, &mut tn);
-                if mask != 0 {
-                    self.prefetch_leaves(node, mask);
-                    let first = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    while mask != 0 {
-                        let i = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        debug_assert!(sp < stack.len());
-                        // SAFETY: `stack_need` bounds the depth (7 per level;
-                        // callers from an inner `root` pass the rest of theirs).
-                        unsafe { stack.get_unchecked_mut(sp).write(node.child[i] as u64) };
-                        sp += 1;
-                    }
-                    cur = node.child[first];
+                let mut mask = test(node, &p, tmax, &mut tn);
+                if mask == 0 {
+                    pop!();
                     continue;
                 }
-            } else if self.leaf_occluded(cur, r) {
+                self.prefetch_leaves(node, mask);
+                let first = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                while mask != 0 {
+                    let i = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    debug_assert!(sp < stack.len());
+                    // SAFETY: `stack_need` bounds the depth (7 per level;
+                    // callers from an inner `root` pass the rest of theirs).
+                    unsafe { stack.get_unchecked_mut(sp).write(node.child[i] as u64) };
+                    sp += 1;
+                }
+                cur = node.child[first];
+            }
+            if self.leaf_occluded(cur, r) {
                 return true;
             }
-            if sp == 0 {
-                return false;
-            }
-            sp -= 1;
-            // SAFETY: entries below `sp` were written above.
-            cur = unsafe { stack.get_unchecked(sp).assume_init() } as u32;
+            pop!();
         }
     }
 
@@ -1258,10 +1283,89 @@ pub(crate) fn has_avx2() -> bool {
 // Node tests: the 8 child boxes against the ray in [tmin, tmax]; returns the
 // hit mask and writes the entry distances.
 
+/// The AVX2 node test of ray `r` (its operands broadcast here, for LLVM
+/// to hoist; [`test_node_pre_avx2`] does the arithmetic).
+///
+/// # Safety
+/// The CPU has AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,popcnt")]
 #[inline]
 unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
+    // SAFETY: the caller's CPU has AVX2.
+    unsafe { test_node_pre_avx2::<FOLD>(n, &NodeRay::new::<FOLD, false>(r), tmax, tnear) }
+}
+
+/// A ray's node-test operands in AVX lanes, made by [`NodeRay::new`] each
+/// time the traversal goes back to inner nodes (after a leaf).
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct NodeRay {
+    o: [std::arch::x86_64::__m256; 3],
+    /// `-rdir` for the folded form (`FOLD`), else `rdir`.
+    rdir: [std::arch::x86_64::__m256; 3],
+    tmin: std::arch::x86_64::__m256,
+    robust: std::arch::x86_64::__m256,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl NodeRay {
+    /// The broadcasts. With `PIN` each goes through an empty `asm!`, so that
+    /// LLVM cannot hoist it out of the traversal loop: made once per run of
+    /// inner nodes (`occluded_generic`), the eight live in registers there;
+    /// hoisted to the kernel's entry, they lived on the stack across the
+    /// leaf code and were reloaded in every node test (47 instructions per
+    /// node test, now 34; Embree's own is 24, its FMA form with per-ray row
+    /// registers). 5 interleaved rounds, ours/E1 shadow: A 0.89 -> 0.92,
+    /// B 0.88 -> 0.92, C 0.92 -> 0.99, T 0.96 -> 1.03, K 1.57 -> 1.81;
+    /// camera and bounce unchanged (their kernel unpinned).
+    ///
+    /// Measured and dropped: the same in `closest_generic` (there too as
+    /// a loop of inner nodes in a loop of leaves), 5 rounds: bounce
+    /// -3..-5%, camera -2..-3% (LLVM gave the pinned values registers that
+    /// the child-key code then took, and reloaded five of them after every
+    /// node test); pinning only `o` and `rdir` there: within +-0.02; with
+    /// the sort of three or more children out of line as well: every pinned
+    /// value back on the stack (the call clobbers all vector registers).
+    ///
+    /// # Safety
+    /// The CPU has AVX2.
+    #[target_feature(enable = "avx2,popcnt")]
+    #[inline]
+    unsafe fn new<const FOLD: bool, const PIN: bool>(r: &RayPre) -> NodeRay {
+        use std::arch::x86_64::*;
+        let pin = |mut v: __m256| {
+            if PIN {
+                // SAFETY: an empty asm block with a register operand.
+                unsafe {
+                    std::arch::asm!("/* {0} */", inout(ymm_reg) v, options(nomem, nostack, preserves_flags))
+                };
+            }
+            v
+        };
+        let sign = if FOLD { -1.0 } else { 1.0 };
+        NodeRay {
+            o: std::array::from_fn(|a| pin(_mm256_set1_ps(r.o()[a]))),
+            rdir: std::array::from_fn(|a| pin(_mm256_set1_ps(sign * r.rdir[a]))),
+            tmin: pin(_mm256_set1_ps(r.ray.tmin)),
+            robust: pin(_mm256_set1_ps(ROBUST_FAR)),
+        }
+    }
+}
+
+/// [`test_node_avx2`] on a [`NodeRay`].
+///
+/// # Safety
+/// The CPU has AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn test_node_pre_avx2<const FOLD: bool>(
+    n: &Node8,
+    p: &NodeRay,
+    tmax: f32,
+    tnear: &mut [f32; 8],
+) -> u32 {
     use std::arch::x86_64::*;
     let rows = n.bounds.as_ptr() as *const f32;
     // SAFETY: `Node8` is 64-byte aligned and each row is 8 floats.
@@ -1273,15 +1377,9 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
         macro_rules! slab {
             ($row:expr, $a:expr) => {
                 if FOLD {
-                    _mm256_mul_ps(
-                        _mm256_sub_ps(_mm256_set1_ps(r.o()[$a]), _mm256_load_ps(rows.add(8 * $row))),
-                        _mm256_set1_ps(-r.rdir[$a]),
-                    )
+                    _mm256_mul_ps(_mm256_sub_ps(p.o[$a], _mm256_load_ps(rows.add(8 * $row))), p.rdir[$a])
                 } else {
-                    _mm256_mul_ps(
-                        _mm256_sub_ps(_mm256_load_ps(rows.add(8 * $row)), _mm256_set1_ps(r.o()[$a])),
-                        _mm256_set1_ps(r.rdir[$a]),
-                    )
+                    _mm256_mul_ps(_mm256_sub_ps(_mm256_load_ps(rows.add(8 * $row)), p.o[$a]), p.rdir[$a])
                 }
             };
         }
@@ -1316,9 +1414,9 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
         let (nx, fx) = (_mm256_min_ps(x0, x1), _mm256_max_ps(x0, x1));
         let (ny, fy) = (_mm256_min_ps(y0, y1), _mm256_max_ps(y0, y1));
         let (nz, fz) = (_mm256_min_ps(z0, z1), _mm256_max_ps(z0, z1));
-        let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, _mm256_set1_ps(r.ray.tmin)));
+        let t0 = _mm256_max_ps(_mm256_max_ps(nx, ny), _mm256_max_ps(nz, p.tmin));
         let t1 = _mm256_min_ps(_mm256_min_ps(fx, fy), _mm256_min_ps(fz, _mm256_set1_ps(tmax)));
-        let t1 = _mm256_mul_ps(t1, _mm256_set1_ps(ROBUST_FAR));
+        let t1 = _mm256_mul_ps(t1, p.robust);
         _mm256_storeu_ps(tnear.as_mut_ptr(), t0);
         _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32 & n.live
     }

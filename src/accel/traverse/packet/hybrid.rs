@@ -243,7 +243,7 @@ impl WideBvh {
                 // SAFETY: the CPU has AVX2 and POPCNT (checked at build).
                 return unsafe { self.hybrid_avx2(&l, stack) };
             }
-            self.hybrid_generic(&l, stack, node_test_portable, test_node_portable)
+            self.hybrid_generic(&l, stack, node_test_portable, |r| *r, test_node_portable)
         });
         for (j, o) in out.iter_mut().enumerate() {
             *o = occ >> j & 1 == 1;
@@ -257,7 +257,8 @@ impl WideBvh {
             l,
             stack,
             |n, l, live, h| unsafe { node_test_avx512(n, l, live, h) },
-            |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) },
+            |r| unsafe { NodeRay::new::<false, true>(r) },
+            |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
         )
     }
 
@@ -268,7 +269,8 @@ impl WideBvh {
             l,
             stack,
             |n, l, live, h| unsafe { node_test_avx2(n, l, live, h) },
-            |n, r, tmax, tn| unsafe { test_node_avx2::<false>(n, r, tmax, tn) },
+            |r| unsafe { NodeRay::new::<false, true>(r) },
+            |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
         )
     }
 
@@ -276,12 +278,13 @@ impl WideBvh {
     /// are entered most rays first, then in node order. Returns the
     /// occluded rays' mask.
     #[inline(always)]
-    fn hybrid_generic(
+    fn hybrid_generic<P>(
         &self,
         l: &Lanes,
         stack: &mut [MaybeUninit<u64>],
         test: impl Fn(&Node8, &Lanes, u32, &mut [u32; 8]) -> u32,
-        single: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+        single_prep: impl Fn(&RayPre) -> P,
+        single: impl Fn(&Node8, &P, f32, &mut [f32; 8]) -> u32,
     ) -> u32 {
         let p = l.p;
         let all = if p.n == PACKET { u32::MAX >> 16 } else { (1u32 << p.n) - 1 };
@@ -311,7 +314,7 @@ impl WideBvh {
                 // Few rays left: each finishes the subtree on its own.
                 for j in Bits(rays) {
                     let r = pre.get_on(p.rays, j, self.avx2);
-                    if self.occluded_generic(cur, r, &mut stack[sp..], &single) {
+                    if self.occluded_generic(cur, r, &mut stack[sp..], &single_prep, &single) {
                         active &= !(1 << j);
                     }
                 }
