@@ -903,7 +903,18 @@ impl WideBvh {
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
-        self.intersect_with(&r, |n, r, tmax, tn| unsafe { test_node_avx2::<true>(n, r, tmax, tn) })
+        let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
+        self.with_stack(|stack| {
+            self.closest_generic(
+                0,
+                &r,
+                &mut best,
+                stack,
+                |r| unsafe { NodeRay::loaded::<true>(r) },
+                |n, p, tmax, tn| unsafe { test_node_pre_avx2::<true>(n, p, tmax, tn) },
+            )
+        });
+        (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -916,7 +927,7 @@ impl WideBvh {
                 0,
                 &r,
                 stack,
-                |r| unsafe { NodeRay::new::<false, true>(r) },
+                |r| unsafe { NodeRay::pinned::<false>(r) },
                 |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
             )
         })
@@ -929,7 +940,9 @@ impl WideBvh {
         test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
     ) -> Option<Hit> {
         let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| self.closest_generic(0, r, &mut best, stack, test));
+        self.with_stack(|stack| {
+            self.closest_generic(0, r, &mut best, stack, |_| (), |n, _, tmax, tn| test(n, r, tmax, tn))
+        });
         (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
     }
 
@@ -958,26 +971,55 @@ impl WideBvh {
     /// Front-to-back traversal of the subtree `root` (0: the whole tree; the
     /// per-ray packets finish subtrees with it). Stack entries are
     /// `tnear bits << 32 | node`; nodes farther than the current hit are
-    /// skipped when popped.
+    /// skipped when popped. `prep` makes the node-test operands `test`
+    /// takes, each time the traversal returns to inner nodes.
     #[inline(always)]
-    fn closest_generic(
+    fn closest_generic<P>(
         &self,
         root: u32,
         r: &RayPre,
         best: &mut Best,
         stack: &mut [MaybeUninit<u64>],
-        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+        prep: impl Fn(&RayPre) -> P,
+        test: impl Fn(&Node8, &P, f32, &mut [f32; 8]) -> u32,
     ) {
         let mut sp = 0usize;
         let mut cur = root;
         let mut tn = [0.0f32; 8];
         let mut lim = best.tmax_incl();
+        // Pops the next entry still nearer than the closest hit into `cur`,
+        // or returns when there is none.
+        macro_rules! pop {
+            () => {
+                loop {
+                    if sp == 0 {
+                        return;
+                    }
+                    sp -= 1;
+                    // SAFETY: entries below `sp` were written above.
+                    let k = unsafe { stack.get_unchecked(sp).assume_init() };
+                    if f32::from_bits((k >> 32) as u32) <= best.t * ROBUST_FAR {
+                        cur = k as u32;
+                        break;
+                    }
+                }
+            };
+        }
         loop {
-            if cur & LEAF == 0 {
+            // The inner nodes, in a loop of their own: the ray's node-test
+            // broadcasts stay in registers here and are reloaded after a
+            // leaf (as one loop with the leaf code, LLVM kept them on the
+            // stack and reloaded them in every node test).
+            let p = prep(r);
+            while cur & LEAF == 0 {
                 // SAFETY: inner child indices were written by `collapse`.
                 let node = unsafe { self.nodes.get_unchecked(cur as usize) };
-                let mut mask = test(node, r, best.t, &mut tn);
-                if mask != 0 {
+                let mut mask = test(node, &p, best.t, &mut tn);
+                if mask == 0 {
+                    pop!();
+                    continue;
+                }
+                {
                     self.prefetch_leaves(node, mask);
                     // One child: entered, no stack traffic.
                     let i0 = mask.trailing_zeros() as usize;
@@ -1014,42 +1056,26 @@ impl WideBvh {
                     // 64-bit reloads of them missed store forwarding (single
                     // camera rays ran 17% slower on B with the same
                     // instruction count).
-                    let keys: [u64; 8] = std::array::from_fn(|i| {
-                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
-                    });
                     let base = sp;
                     // SAFETY: `stack_need` bounds the depth (7 per level, and
                     // the one entered); entries `base..sp` were written here.
                     unsafe {
-                        stack.get_unchecked_mut(sp).write(keys[i0]);
+                        stack.get_unchecked_mut(sp).write(key(i0));
                         sp += 1;
-                        insert_sorted(stack, base, &mut sp, keys[i1]);
+                        insert_sorted(stack, base, &mut sp, key(i1));
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
-                            insert_sorted(stack, base, &mut sp, keys[i]);
+                            insert_sorted(stack, base, &mut sp, key(i));
                         }
                         sp -= 1;
                         cur = stack.get_unchecked(sp).assume_init() as u32;
                     }
                     continue;
                 }
-            } else {
-                self.leaf_closest_lim(cur, r, best, &mut lim);
             }
-            // Pop the next node still nearer than the closest hit.
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                // SAFETY: entries below `sp` were written above.
-                let k = unsafe { stack.get_unchecked(sp).assume_init() };
-                if f32::from_bits((k >> 32) as u32) <= best.t * ROBUST_FAR {
-                    cur = k as u32;
-                    break;
-                }
-            }
+            self.leaf_closest_lim(cur, r, best, &mut lim);
+            pop!();
         }
     }
 
@@ -1090,7 +1116,7 @@ impl WideBvh {
         loop {
             // The inner nodes in a loop of their own, entered after each
             // leaf: `prep` makes the node-test operands there (see
-            // `NodeRay::new`).
+            // `NodeRay`).
             let p = prep(r);
             while cur & LEAF == 0 {
                 // SAFETY: inner child indices were written by `collapse`.
@@ -1293,11 +1319,29 @@ pub(crate) fn has_avx2() -> bool {
 #[inline]
 unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
     // SAFETY: the caller's CPU has AVX2.
-    unsafe { test_node_pre_avx2::<FOLD>(n, &NodeRay::new::<FOLD, false>(r), tmax, tnear) }
+    unsafe { test_node_pre_avx2::<FOLD>(n, &NodeRay::plain::<FOLD>(r), tmax, tnear) }
 }
 
-/// A ray's node-test operands in AVX lanes, made by [`NodeRay::new`] each
-/// time the traversal goes back to inner nodes (after a leaf).
+/// A ray's node-test operands in AVX lanes. The single-ray kernels run the
+/// inner nodes as a loop of their own inside the loop of leaves and make
+/// these at its entry, after each leaf, in a way LLVM cannot hoist
+/// ([`NodeRay::pinned`], [`NodeRay::loaded`]): then the eight live in
+/// registers over the inner nodes. Hoisted to the kernel's entry
+/// ([`NodeRay::plain`], as before), they lived on the stack across the
+/// leaf code and were reloaded in every node test: 47 instructions per
+/// node test, now 34 (Embree's is 24: its non-robust FMA form with per-ray
+/// row registers).
+///
+/// 5 interleaved rounds, `LOFT_BENCH_CPU=3`, ours/E1 at 7d8cf7d -> with
+/// these: shadow A 0.89 -> 0.93, B 0.87 -> 0.93, C 0.92 -> 0.97, T 0.97 ->
+/// 1.03, K 1.60 -> 1.84; bounce A 0.93 -> 0.92, B 0.87 -> 0.89, C 0.90 ->
+/// 0.92, T 0.95 -> 0.97; camera A-T +0..+5%. Measured and dropped: the
+/// closest-hit kernel with [`NodeRay::pinned`] (bounce -3..-5%: the
+/// unpinned broadcasts before the `asm!` stayed live across the kernel
+/// and were reloaded in the inner-node loop), or with the sort of three
+/// or more children out of line as well (the call clobbers every vector
+/// register: all operands back on the stack); occlusion with
+/// [`NodeRay::loaded`] (shadow -3..-4%).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 struct NodeRay {
@@ -1310,45 +1354,87 @@ struct NodeRay {
 
 #[cfg(target_arch = "x86_64")]
 impl NodeRay {
-    /// The broadcasts. With `PIN` each goes through an empty `asm!`, so that
-    /// LLVM cannot hoist it out of the traversal loop: made once per run of
-    /// inner nodes (`occluded_generic`), the eight live in registers there;
-    /// hoisted to the kernel's entry, they lived on the stack across the
-    /// leaf code and were reloaded in every node test (47 instructions per
-    /// node test, now 34; Embree's own is 24, its FMA form with per-ray row
-    /// registers). 5 interleaved rounds, ours/E1 shadow: A 0.89 -> 0.92,
-    /// B 0.88 -> 0.92, C 0.92 -> 0.99, T 0.96 -> 1.03, K 1.57 -> 1.81;
-    /// camera and bounce unchanged (their kernel unpinned).
-    ///
-    /// Measured and dropped: the same in `closest_generic` (there too as
-    /// a loop of inner nodes in a loop of leaves), 5 rounds: bounce
-    /// -3..-5%, camera -2..-3% (LLVM gave the pinned values registers that
-    /// the child-key code then took, and reloaded five of them after every
-    /// node test); pinning only `o` and `rdir` there: within +-0.02; with
-    /// the sort of three or more children out of line as well: every pinned
-    /// value back on the stack (the call clobbers all vector registers).
+    /// `[o, ±rdir, tmin, ROBUST_FAR]`: `-rdir` for the folded form.
+    #[inline(always)]
+    fn scalars<const FOLD: bool>(r: &RayPre) -> [f32; 8] {
+        let s = if FOLD { -1.0 } else { 1.0 };
+        let (o, d) = (r.o(), r.rdir);
+        [o[0], o[1], o[2], s * d[0], s * d[1], s * d[2], r.ray.tmin, ROBUST_FAR]
+    }
+
+    #[inline(always)]
+    fn from_lanes(v: [std::arch::x86_64::__m256; 8]) -> NodeRay {
+        NodeRay { o: [v[0], v[1], v[2]], rdir: [v[3], v[4], v[5]], tmin: v[6], robust: v[7] }
+    }
+
+    /// Plain broadcasts, which LLVM hoists to the kernel's entry (and, in
+    /// the single-ray kernels, keeps on the stack across the leaf code:
+    /// reloaded in every node test).
     ///
     /// # Safety
     /// The CPU has AVX2.
     #[target_feature(enable = "avx2,popcnt")]
     #[inline]
-    unsafe fn new<const FOLD: bool, const PIN: bool>(r: &RayPre) -> NodeRay {
+    unsafe fn plain<const FOLD: bool>(r: &RayPre) -> NodeRay {
         use std::arch::x86_64::*;
-        let pin = |mut v: __m256| {
-            if PIN {
-                // SAFETY: an empty asm block with a register operand.
-                unsafe {
-                    std::arch::asm!("/* {0} */", inout(ymm_reg) v, options(nomem, nostack, preserves_flags))
-                };
-            }
+        Self::from_lanes(Self::scalars::<FOLD>(r).map(|x| _mm256_set1_ps(x)))
+    }
+
+    /// The broadcasts each passed through an empty `asm!`, which LLVM
+    /// cannot hoist: made each time the traversal returns to inner nodes
+    /// (`occluded_generic`), they live in registers there.
+    ///
+    /// # Safety
+    /// The CPU has AVX2.
+    #[target_feature(enable = "avx2,popcnt")]
+    #[inline]
+    unsafe fn pinned<const FOLD: bool>(r: &RayPre) -> NodeRay {
+        use std::arch::x86_64::*;
+        Self::from_lanes(Self::scalars::<FOLD>(r).map(|x| {
+            let mut v = _mm256_set1_ps(x);
+            // SAFETY: an empty asm block with a register operand.
+            unsafe {
+                std::arch::asm!("/* {0} */", inout(ymm_reg) v, options(nomem, nostack, preserves_flags))
+            };
+            v
+        }))
+    }
+
+    /// Each broadcast an `asm!` load from memory, so that no value before
+    /// it is left for LLVM to hoist either (`closest_generic`: pinned
+    /// values there kept their unpinned inputs live across the whole
+    /// kernel, reloaded in the inner-node loop).
+    ///
+    /// # Safety
+    /// The CPU has AVX2.
+    #[target_feature(enable = "avx2,popcnt")]
+    #[inline]
+    unsafe fn loaded<const FOLD: bool>(r: &RayPre) -> NodeRay {
+        use std::arch::x86_64::*;
+        let bc = |x: &f32| {
+            let v: __m256;
+            // SAFETY: reads the f32 at `x`.
+            unsafe {
+                std::arch::asm!(
+                    "vbroadcastss {0}, dword ptr [{1}]",
+                    out(ymm_reg) v,
+                    in(reg) x,
+                    options(readonly, nostack, preserves_flags)
+                )
+            };
             v
         };
-        let sign = if FOLD { -1.0 } else { 1.0 };
+        // The origin and `tmin` read where the ray has them. (All eight
+        // from one local row instead: LLVM then kept other leaf values on
+        // the stack, reloaded in the inner-node loop; 5 rounds, ours/E1
+        // bounce -6..-8%.)
+        let s = if FOLD { -1.0 } else { 1.0 };
+        let rdir = r.rdir.map(|d| s * d);
         NodeRay {
-            o: std::array::from_fn(|a| pin(_mm256_set1_ps(r.o()[a]))),
-            rdir: std::array::from_fn(|a| pin(_mm256_set1_ps(sign * r.rdir[a]))),
-            tmin: pin(_mm256_set1_ps(r.ray.tmin)),
-            robust: pin(_mm256_set1_ps(ROBUST_FAR)),
+            o: std::array::from_fn(|a| bc(&r.o()[a])),
+            rdir: std::array::from_fn(|a| bc(&rdir[a])),
+            tmin: bc(&r.ray.tmin),
+            robust: bc(&ROBUST_FAR),
         }
     }
 }
@@ -1698,17 +1784,27 @@ mod tests {
             let r = RayPre::new(&ray);
             let mut want = [0.0f32; 8];
             let m = test_node_portable(&n, &r, tmax, &mut want);
-            for fold in [false, true] {
+            // Every way of making the operands (plain, pinned, loaded),
+            // in both slab forms.
+            for (fold, how) in [false, true].into_iter().flat_map(|f| (0..3).map(move |h| (f, h))) {
                 let mut got = [0.0f32; 8];
                 // SAFETY: checked above.
                 let g = unsafe {
+                    let p = match (fold, how) {
+                        (true, 0) => NodeRay::plain::<true>(&r),
+                        (true, 1) => NodeRay::pinned::<true>(&r),
+                        (true, _) => NodeRay::loaded::<true>(&r),
+                        (false, 0) => NodeRay::plain::<false>(&r),
+                        (false, 1) => NodeRay::pinned::<false>(&r),
+                        (false, _) => NodeRay::loaded::<false>(&r),
+                    };
                     if fold {
-                        test_node_avx2::<true>(&n, &r, tmax, &mut got)
+                        test_node_pre_avx2::<true>(&n, &p, tmax, &mut got)
                     } else {
-                        test_node_avx2::<false>(&n, &r, tmax, &mut got)
+                        test_node_pre_avx2::<false>(&n, &p, tmax, &mut got)
                     }
                 };
-                assert_eq!(g, m, "round {round} fold {fold}: {n:?}");
+                assert_eq!(g, m, "round {round} fold {fold} operands {how}: {n:?}");
                 for i in Bits(m) {
                     assert_eq!((got[i] + 0.0).to_bits(), (want[i] + 0.0).to_bits(), "round {round} lane {i}");
                 }

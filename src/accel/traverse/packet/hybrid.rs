@@ -257,7 +257,7 @@ impl WideBvh {
             l,
             stack,
             |n, l, live, h| unsafe { node_test_avx512(n, l, live, h) },
-            |r| unsafe { NodeRay::new::<false, true>(r) },
+            |r| unsafe { NodeRay::pinned::<false>(r) },
             |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
         )
     }
@@ -269,7 +269,7 @@ impl WideBvh {
             l,
             stack,
             |n, l, live, h| unsafe { node_test_avx2(n, l, live, h) },
-            |r| unsafe { NodeRay::new::<false, true>(r) },
+            |r| unsafe { NodeRay::pinned::<false>(r) },
             |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
         )
     }

@@ -202,7 +202,14 @@ impl WideBvh {
             if cur & LEAF == 0 && rays_in.count_ones() <= CLOSEST_SINGLE_MAX {
                 for j in Bits(rays_in) {
                     let r = unsafe { pre.get_avx2(p.rays, j) };
-                    self.closest_generic(cur, r, &mut best[j], &mut stack[sp..], single);
+                    self.closest_generic(
+                        cur,
+                        r,
+                        &mut best[j],
+                        &mut stack[sp..],
+                        |_| (),
+                        |n, _, t, tn| single(n, r, t, tn),
+                    );
                     tmax[j] = best[j].t;
                 }
             } else if cur & LEAF == 0 {
