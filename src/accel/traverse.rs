@@ -1056,17 +1056,20 @@ impl WideBvh {
                     // 64-bit reloads of them missed store forwarding (single
                     // camera rays ran 17% slower on B with the same
                     // instruction count).
+                    let keys: [u64; 8] = std::array::from_fn(|i| {
+                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
+                    });
                     let base = sp;
                     // SAFETY: `stack_need` bounds the depth (7 per level, and
                     // the one entered); entries `base..sp` were written here.
                     unsafe {
-                        stack.get_unchecked_mut(sp).write(key(i0));
+                        stack.get_unchecked_mut(sp).write(keys[i0]);
                         sp += 1;
-                        insert_sorted(stack, base, &mut sp, key(i1));
+                        insert_sorted(stack, base, &mut sp, keys[i1]);
                         while mask != 0 {
                             let i = mask.trailing_zeros() as usize;
                             mask &= mask - 1;
-                            insert_sorted(stack, base, &mut sp, key(i));
+                            insert_sorted(stack, base, &mut sp, keys[i]);
                         }
                         sp -= 1;
                         cur = stack.get_unchecked(sp).assume_init() as u32;
