@@ -289,6 +289,12 @@ struct RayPre {
     ray: Ray,
     shear: RayShear,
     rdir: [f32; 3],
+    /// `[o, -rdir, tmin, ROBUST_FAR]` ([`node_row`]): the closest-hit AVX2
+    /// kernel's node-test operands, which it writes here and broadcasts
+    /// from ([`NodeRay::loaded`]); zeros elsewhere. (Written by
+    /// [`RayPre::new_avx2`] for every ray, the packets' per-ray setup
+    /// included: ours16/E16 bounce -1..-3%.)
+    row: [f32; 8],
 }
 
 impl RayPre {
@@ -300,7 +306,7 @@ impl RayPre {
         for a in 0..3 {
             rdir[a] = finite_rcp(d[a]);
         }
-        RayPre { ray: *ray, shear, rdir }
+        RayPre { ray: *ray, shear, rdir, row: [0.0; 8] }
     }
 
     /// The origin as an array (a view of `ray.o`).
@@ -338,9 +344,17 @@ impl RayPre {
             let rdir4 = _mm_div_ps(_mm_set1_ps(1.0), d);
             let mut rdir = [0.0f32; 4];
             _mm_storeu_ps(rdir.as_mut_ptr(), rdir4);
-            RayPre { ray: *ray, shear, rdir: [rdir[0], rdir[1], rdir[2]] }
+            let rdir = [rdir[0], rdir[1], rdir[2]];
+            RayPre { ray: *ray, shear, rdir, row: [0.0; 8] }
         }
     }
+}
+
+/// [`RayPre::row`].
+#[inline(always)]
+fn node_row(ray: &Ray, rdir: [f32; 3]) -> [f32; 8] {
+    let o = ray.o;
+    [o.x, o.y, o.z, -rdir[0], -rdir[1], -rdir[2], ray.tmin, ROBUST_FAR]
 }
 
 /// A finite reciprocal of a direction component, so that `(b - o) * rdir`
@@ -902,7 +916,8 @@ impl WideBvh {
     #[target_feature(enable = "avx2,popcnt")]
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
         // SAFETY: the CPU has AVX2 (checked at build).
-        let r = unsafe { RayPre::new_avx2(ray) };
+        let mut r = unsafe { RayPre::new_avx2(ray) };
+        r.row = node_row(ray, r.rdir);
         let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
         self.with_stack(|stack| {
             self.closest_generic(
@@ -910,7 +925,7 @@ impl WideBvh {
                 &r,
                 &mut best,
                 stack,
-                |r| unsafe { NodeRay::loaded::<true>(r) },
+                |r| unsafe { NodeRay::loaded(r) },
                 |n, p, tmax, tn| unsafe { test_node_pre_avx2::<true>(n, p, tmax, tn) },
             )
         });
@@ -1335,16 +1350,21 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
 /// node test, now 34 (Embree's is 24: its non-robust FMA form with per-ray
 /// row registers).
 ///
-/// 5 interleaved rounds, `LOFT_BENCH_CPU=3`, ours/E1 at 7d8cf7d -> with
-/// these: shadow A 0.89 -> 0.93, B 0.87 -> 0.93, C 0.92 -> 0.97, T 0.97 ->
-/// 1.03, K 1.60 -> 1.84; bounce A 0.93 -> 0.92, B 0.87 -> 0.89, C 0.90 ->
-/// 0.92, T 0.95 -> 0.97; camera A-T +0..+5%. Measured and dropped: the
-/// closest-hit kernel with [`NodeRay::pinned`] (bounce -3..-5%: the
+/// 7 interleaved rounds, `LOFT_BENCH_CPU=3`, ours/E1 at 7d8cf7d -> with
+/// these: camera A 0.94 -> 0.96, B 0.91 -> 0.94, C 1.08 -> 1.14, T 1.11 ->
+/// 1.19; bounce A 0.92 -> 0.95, B 0.89 -> 0.91, C 0.91 -> 0.94, T 0.96 ->
+/// 0.99; shadow A 0.90 -> 0.93, B 0.89 -> 0.92, C 0.93 -> 0.98, T 0.98 ->
+/// 1.02, K 1.64 -> 1.80; ours16/E16 within +-0.01 on A-T.
+///
+/// Measured and dropped: the closest-hit kernel with [`NodeRay::pinned`]
+/// (bounce -3..-5%: the
 /// unpinned broadcasts before the `asm!` stayed live across the kernel
 /// and were reloaded in the inner-node loop), or with the sort of three
 /// or more children out of line as well (the call clobbers every vector
-/// register: all operands back on the stack); occlusion with
-/// [`NodeRay::loaded`] (shadow -3..-4%).
+/// register: all operands back on the stack); occlusion with operands
+/// loaded as the closest-hit kernel's (eight separate loads: shadow
+/// -3..-4%; from [`RayPre::row`]: single rays within +-0.01, the hybrid
+/// 16-ray shadow streams -5..-11%).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 struct NodeRay {
@@ -1403,42 +1423,50 @@ impl NodeRay {
         }))
     }
 
-    /// Each broadcast an `asm!` load from memory, so that no value before
-    /// it is left for LLVM to hoist either (`closest_generic`: pinned
-    /// values there kept their unpinned inputs live across the whole
-    /// kernel, reloaded in the inner-node loop).
+    /// Each broadcast an `asm!` load from [`RayPre::row`], so that no value
+    /// before it is left for LLVM to hoist either (`closest_generic`:
+    /// pinned values there kept their unpinned inputs live across the
+    /// whole kernel, reloaded in the inner-node loop). One asm block with
+    /// one address register: eight separate loads from where the ray
+    /// holds each value kept eight addresses in registers, rematerialized
+    /// at every node (5 interleaved rounds, ours/E1 bounce -2..-3%); the
+    /// same block on a local row lost 6-8% (LLVM then kept leaf values on
+    /// the stack, reloaded in the inner-node loop).
     ///
     /// # Safety
     /// The CPU has AVX2.
     #[target_feature(enable = "avx2,popcnt")]
     #[inline]
-    unsafe fn loaded<const FOLD: bool>(r: &RayPre) -> NodeRay {
+    unsafe fn loaded(r: &RayPre) -> NodeRay {
         use std::arch::x86_64::*;
-        let bc = |x: &f32| {
-            let v: __m256;
-            // SAFETY: reads the f32 at `x`.
-            unsafe {
-                std::arch::asm!(
-                    "vbroadcastss {0}, dword ptr [{1}]",
-                    out(ymm_reg) v,
-                    in(reg) x,
-                    options(readonly, nostack, preserves_flags)
-                )
-            };
-            v
-        };
-        // The origin and `tmin` read where the ray has them. (All eight
-        // from one local row instead: LLVM then kept other leaf values on
-        // the stack, reloaded in the inner-node loop; 5 rounds, ours/E1
-        // bounce -6..-8%.)
-        let s = if FOLD { -1.0 } else { 1.0 };
-        let rdir = r.rdir.map(|d| s * d);
-        NodeRay {
-            o: std::array::from_fn(|a| bc(&r.o()[a])),
-            rdir: std::array::from_fn(|a| bc(&rdir[a])),
-            tmin: bc(&r.ray.tmin),
-            robust: bc(&ROBUST_FAR),
+        let (v0, v1, v2, v3, v4, v5, v6, v7): (
+            __m256,
+            __m256,
+            __m256,
+            __m256,
+            __m256,
+            __m256,
+            __m256,
+            __m256,
+        );
+        // SAFETY: reads the eight f32 of `r.row`.
+        unsafe {
+            std::arch::asm!(
+                "vbroadcastss {0}, dword ptr [{b}]",
+                "vbroadcastss {1}, dword ptr [{b} + 4]",
+                "vbroadcastss {2}, dword ptr [{b} + 8]",
+                "vbroadcastss {3}, dword ptr [{b} + 12]",
+                "vbroadcastss {4}, dword ptr [{b} + 16]",
+                "vbroadcastss {5}, dword ptr [{b} + 20]",
+                "vbroadcastss {6}, dword ptr [{b} + 24]",
+                "vbroadcastss {7}, dword ptr [{b} + 28]",
+                out(ymm_reg) v0, out(ymm_reg) v1, out(ymm_reg) v2, out(ymm_reg) v3,
+                out(ymm_reg) v4, out(ymm_reg) v5, out(ymm_reg) v6, out(ymm_reg) v7,
+                b = in(reg) r.row.as_ptr(),
+                options(readonly, nostack, preserves_flags),
+            );
         }
+        Self::from_lanes([v0, v1, v2, v3, v4, v5, v6, v7])
     }
 }
 
@@ -1784,7 +1812,8 @@ mod tests {
         for round in 0..3000 {
             let (n, kids, ray) = random_node_case(&mut rnd, round, 0.0);
             let tmax = ray.tmax;
-            let r = RayPre::new(&ray);
+            let mut r = RayPre::new(&ray);
+            r.row = node_row(&ray, r.rdir);
             let mut want = [0.0f32; 8];
             let m = test_node_portable(&n, &r, tmax, &mut want);
             // Every way of making the operands (plain, pinned, loaded),
@@ -1796,10 +1825,10 @@ mod tests {
                     let p = match (fold, how) {
                         (true, 0) => NodeRay::plain::<true>(&r),
                         (true, 1) => NodeRay::pinned::<true>(&r),
-                        (true, _) => NodeRay::loaded::<true>(&r),
+                        (true, _) => NodeRay::loaded(&r),
                         (false, 0) => NodeRay::plain::<false>(&r),
                         (false, 1) => NodeRay::pinned::<false>(&r),
-                        (false, _) => NodeRay::loaded::<false>(&r),
+                        (false, _) => NodeRay::pinned::<false>(&r),
                     };
                     if fold {
                         test_node_pre_avx2::<true>(&n, &p, tmax, &mut got)
