@@ -294,6 +294,7 @@ struct RayPre {
     /// from ([`NodeRay::loaded`]); zeros elsewhere. (Written by
     /// [`RayPre::new_avx2`] for every ray, the packets' per-ray setup
     /// included: ours16/E16 bounce -1..-3%.)
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     row: [f32; 8],
 }
 
@@ -351,6 +352,7 @@ impl RayPre {
 }
 
 /// [`RayPre::row`].
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 #[inline(always)]
 fn node_row(ray: &Ray, rdir: [f32; 3]) -> [f32; 8] {
     let o = ray.o;
