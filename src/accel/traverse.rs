@@ -1036,63 +1036,60 @@ impl WideBvh {
                     pop!();
                     continue;
                 }
-                {
-                    self.prefetch_leaves(node, mask);
-                    // One child: entered, no stack traffic.
-                    let i0 = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    if mask == 0 {
-                        cur = node.child[i0];
-                        continue;
-                    }
-                    // Two: the farther pushed, the nearer entered (keys
-                    // compare as `(tnear, child)`, so the order is that of
-                    // the sort below).
-                    let key = |i: usize| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64;
-                    let i1 = mask.trailing_zeros() as usize;
-                    mask &= mask - 1;
-                    debug_assert!(sp + 1 + (mask.count_ones() as usize) < stack.len());
-                    if mask == 0 {
-                        let (k0, k1) = (key(i0), key(i1));
-                        let (near, far) = if k0 < k1 { (k0, k1) } else { (k1, k0) };
-                        // SAFETY: `stack_need` bounds the depth (7 per level).
-                        unsafe { stack.get_unchecked_mut(sp).write(far) };
-                        sp += 1;
-                        cur = near as u32;
-                        continue;
-                    }
-                    // (Measured and dropped: this block and the packet
-                    // traversal's as one `#[inline(always)]` helper, keys by
-                    // closure: single rays +2.8% instructions on B bounce,
-                    // +3.0% camera, +1.3% K camera; packets -1% on B.)
-                    // Three or more: sorted by entry distance into place on
-                    // the stack (far-to-near), then the nearest is popped and
-                    // entered. The keys are made for all eight lanes at once
-                    // (SIMD) and each is stored whole: written as two 32-bit
-                    // halves (as LLVM did with `key` here), the sort's
-                    // 64-bit reloads of them missed store forwarding (single
-                    // camera rays ran 17% slower on B with the same
-                    // instruction count).
-                    let keys: [u64; 8] = std::array::from_fn(|i| {
-                        ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64
-                    });
-                    let base = sp;
-                    // SAFETY: `stack_need` bounds the depth (7 per level, and
-                    // the one entered); entries `base..sp` were written here.
-                    unsafe {
-                        stack.get_unchecked_mut(sp).write(keys[i0]);
-                        sp += 1;
-                        insert_sorted(stack, base, &mut sp, keys[i1]);
-                        while mask != 0 {
-                            let i = mask.trailing_zeros() as usize;
-                            mask &= mask - 1;
-                            insert_sorted(stack, base, &mut sp, keys[i]);
-                        }
-                        sp -= 1;
-                        cur = stack.get_unchecked(sp).assume_init() as u32;
-                    }
+                self.prefetch_leaves(node, mask);
+                // One child: entered, no stack traffic.
+                let i0 = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                if mask == 0 {
+                    cur = node.child[i0];
                     continue;
                 }
+                // Two: the farther pushed, the nearer entered (keys
+                // compare as `(tnear, child)`, so the order is that of
+                // the sort below).
+                let key = |i: usize| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64;
+                let i1 = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                debug_assert!(sp + 1 + (mask.count_ones() as usize) < stack.len());
+                if mask == 0 {
+                    let (k0, k1) = (key(i0), key(i1));
+                    let (near, far) = if k0 < k1 { (k0, k1) } else { (k1, k0) };
+                    // SAFETY: `stack_need` bounds the depth (7 per level).
+                    unsafe { stack.get_unchecked_mut(sp).write(far) };
+                    sp += 1;
+                    cur = near as u32;
+                    continue;
+                }
+                // (Measured and dropped: this block and the packet
+                // traversal's as one `#[inline(always)]` helper, keys by
+                // closure: single rays +2.8% instructions on B bounce,
+                // +3.0% camera, +1.3% K camera; packets -1% on B.)
+                // Three or more: sorted by entry distance into place on
+                // the stack (far-to-near), then the nearest is popped and
+                // entered. The keys are made for all eight lanes at once
+                // (SIMD) and each is stored whole: written as two 32-bit
+                // halves (as LLVM did with `key` here), the sort's
+                // 64-bit reloads of them missed store forwarding (single
+                // camera rays ran 17% slower on B with the same
+                // instruction count).
+                let keys: [u64; 8] =
+                    std::array::from_fn(|i| ((tn[i].max(0.0).to_bits() as u64) << 32) | node.child[i] as u64);
+                let base = sp;
+                // SAFETY: `stack_need` bounds the depth (7 per level, and
+                // the one entered); entries `base..sp` were written here.
+                unsafe {
+                    stack.get_unchecked_mut(sp).write(keys[i0]);
+                    sp += 1;
+                    insert_sorted(stack, base, &mut sp, keys[i1]);
+                    while mask != 0 {
+                        let i = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        insert_sorted(stack, base, &mut sp, keys[i]);
+                    }
+                    sp -= 1;
+                    cur = stack.get_unchecked(sp).assume_init() as u32;
+                }
+                continue;
             }
             self.leaf_closest_lim(cur, r, best, &mut lim);
             pop!();
@@ -1359,14 +1356,13 @@ unsafe fn test_node_avx2<const FOLD: bool>(n: &Node8, r: &RayPre, tmax: f32, tne
 /// 1.02, K 1.64 -> 1.80; ours16/E16 within +-0.01 on A-T.
 ///
 /// Measured and dropped: the closest-hit kernel with [`NodeRay::pinned`]
-/// (bounce -3..-5%: the
-/// unpinned broadcasts before the `asm!` stayed live across the kernel
-/// and were reloaded in the inner-node loop), or with the sort of three
-/// or more children out of line as well (the call clobbers every vector
-/// register: all operands back on the stack); occlusion with operands
-/// loaded as the closest-hit kernel's (eight separate loads: shadow
-/// -3..-4%; from [`RayPre::row`]: single rays within +-0.01, the hybrid
-/// 16-ray shadow streams -5..-11%).
+/// (bounce -3..-5%: the unpinned broadcasts before the `asm!` stayed live
+/// across the kernel and were reloaded in the inner-node loop), or with
+/// the sort of three or more children out of line as well (the call
+/// clobbers every vector register: all operands back on the stack);
+/// occlusion with operands loaded as the closest-hit kernel's (eight
+/// separate loads: shadow -3..-4%; from [`RayPre::row`]: single rays
+/// within +-0.01, the hybrid 16-ray shadow streams -5..-11%).
 #[cfg(target_arch = "x86_64")]
 #[derive(Clone, Copy)]
 struct NodeRay {
@@ -1818,9 +1814,9 @@ mod tests {
             r.row = node_row(&ray, r.rdir);
             let mut want = [0.0f32; 8];
             let m = test_node_portable(&n, &r, tmax, &mut want);
-            // Every way of making the operands (plain, pinned, loaded),
-            // in both slab forms.
-            for (fold, how) in [false, true].into_iter().flat_map(|f| (0..3).map(move |h| (f, h))) {
+            // Every way of making the operands, in both slab forms
+            // (`loaded` is the folded form's).
+            for (fold, how) in [(true, 0), (true, 1), (true, 2), (false, 0), (false, 1)] {
                 let mut got = [0.0f32; 8];
                 // SAFETY: checked above.
                 let g = unsafe {
@@ -1829,7 +1825,6 @@ mod tests {
                         (true, 1) => NodeRay::pinned::<true>(&r),
                         (true, _) => NodeRay::loaded(&r),
                         (false, 0) => NodeRay::plain::<false>(&r),
-                        (false, 1) => NodeRay::pinned::<false>(&r),
                         (false, _) => NodeRay::pinned::<false>(&r),
                     };
                     if fold {
