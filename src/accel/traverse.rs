@@ -289,7 +289,7 @@ struct RayPre {
     ray: Ray,
     shear: RayShear,
     rdir: [f32; 3],
-    /// `[o, -rdir, tmin, ROBUST_FAR]` ([`node_row`]): the closest-hit AVX2
+    /// `[o, -rdir, tmin, ROBUST_FAR]` ([`NodeRay::scalars`]): the closest-hit AVX2
     /// kernel's node-test operands, which it writes here and broadcasts
     /// from ([`NodeRay::loaded`]); zeros elsewhere. (Written by
     /// [`RayPre::new_avx2`] for every ray, the packets' per-ray setup
@@ -349,14 +349,6 @@ impl RayPre {
             RayPre { ray: *ray, shear, rdir, row: [0.0; 8] }
         }
     }
-}
-
-/// [`RayPre::row`].
-#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-#[inline(always)]
-fn node_row(ray: &Ray, rdir: [f32; 3]) -> [f32; 8] {
-    let o = ray.o;
-    [o.x, o.y, o.z, -rdir[0], -rdir[1], -rdir[2], ray.tmin, ROBUST_FAR]
 }
 
 /// A finite reciprocal of a direction component, so that `(b - o) * rdir`
@@ -892,7 +884,8 @@ impl WideBvh {
             // SAFETY: the CPU has AVX2 (checked at build).
             return unsafe { self.intersect_avx2(ray) };
         }
-        self.intersect_with(&RayPre::new(ray), test_node_portable)
+        let r = RayPre::new(ray);
+        self.intersect_with(&r, |_| (), |n, _, tmax, tn| test_node_portable(n, &r, tmax, tn))
     }
 
     /// Whether anything lies on the ray within `[ray.tmin, ray.tmax)`.
@@ -905,7 +898,8 @@ impl WideBvh {
             // SAFETY: the CPU has AVX2 (checked at build).
             return unsafe { self.occluded_avx2(ray) };
         }
-        self.occluded_with(&RayPre::new(ray), test_node_portable)
+        let r = RayPre::new(ray);
+        self.occluded_with(&r, |_| (), |n, _, tmax, tn| test_node_portable(n, &r, tmax, tn))
     }
 
     /// [`WideBvh::intersect`] on AVX2: the per-ray setup, the traversal and
@@ -919,19 +913,12 @@ impl WideBvh {
     unsafe fn intersect_avx2(&self, ray: &Ray) -> Option<Hit> {
         // SAFETY: the CPU has AVX2 (checked at build).
         let mut r = unsafe { RayPre::new_avx2(ray) };
-        r.row = node_row(ray, r.rdir);
-        let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| {
-            self.closest_generic(
-                0,
-                &r,
-                &mut best,
-                stack,
-                |r| unsafe { NodeRay::loaded(r) },
-                |n, p, tmax, tn| unsafe { test_node_pre_avx2::<true>(n, p, tmax, tn) },
-            )
-        });
-        (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
+        r.row = NodeRay::scalars::<true>(&r);
+        self.intersect_with(
+            &r,
+            |r| unsafe { NodeRay::loaded(r) },
+            |n, p, tmax, tn| unsafe { test_node_pre_avx2::<true>(n, p, tmax, tn) },
+        )
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -939,35 +926,37 @@ impl WideBvh {
     unsafe fn occluded_avx2(&self, ray: &Ray) -> bool {
         // SAFETY: the CPU has AVX2 (checked at build).
         let r = unsafe { RayPre::new_avx2(ray) };
-        self.with_stack(|stack| {
-            self.occluded_generic(
-                0,
-                &r,
-                stack,
-                |r| unsafe { NodeRay::pinned::<false>(r) },
-                |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
-            )
-        })
+        self.occluded_with(
+            &r,
+            |r| unsafe { NodeRay::pinned::<false>(r) },
+            |n, p, tmax, tn| unsafe { test_node_pre_avx2::<false>(n, p, tmax, tn) },
+        )
     }
 
+    /// The closest hit of `r` from the root ([`WideBvh::closest_generic`]'s
+    /// `prep` and `test`).
     #[inline(always)]
-    fn intersect_with(
+    fn intersect_with<P>(
         &self,
         r: &RayPre,
-        test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32,
+        prep: impl Fn(&RayPre) -> P,
+        test: impl Fn(&Node8, &P, f32, &mut [f32; 8]) -> u32,
     ) -> Option<Hit> {
         let mut best = Best { t: r.ray.tmax, prim: u32::MAX, uv: Vec2::ZERO };
-        self.with_stack(|stack| {
-            self.closest_generic(0, r, &mut best, stack, |_| (), |n, _, tmax, tn| test(n, r, tmax, tn))
-        });
+        self.with_stack(|stack| self.closest_generic(0, r, &mut best, stack, prep, test));
         (best.prim != u32::MAX).then_some(Hit { t: best.t, prim: best.prim, uv: best.uv })
     }
 
+    /// Whether anything blocks `r`, from the root
+    /// ([`WideBvh::occluded_generic`]'s `prep` and `test`).
     #[inline(always)]
-    fn occluded_with(&self, r: &RayPre, test: impl Fn(&Node8, &RayPre, f32, &mut [f32; 8]) -> u32) -> bool {
-        self.with_stack(|stack| {
-            self.occluded_generic(0, r, stack, |_| (), |n, _, tmax, tn| test(n, r, tmax, tn))
-        })
+    fn occluded_with<P>(
+        &self,
+        r: &RayPre,
+        prep: impl Fn(&RayPre) -> P,
+        test: impl Fn(&Node8, &P, f32, &mut [f32; 8]) -> u32,
+    ) -> bool {
+        self.with_stack(|stack| self.occluded_generic(0, r, stack, prep, test))
     }
 
     #[inline(always)]
@@ -1811,7 +1800,7 @@ mod tests {
             let (n, kids, ray) = random_node_case(&mut rnd, round, 0.0);
             let tmax = ray.tmax;
             let mut r = RayPre::new(&ray);
-            r.row = node_row(&ray, r.rdir);
+            r.row = NodeRay::scalars::<true>(&r);
             let mut want = [0.0f32; 8];
             let m = test_node_portable(&n, &r, tmax, &mut want);
             // Every way of making the operands, in both slab forms
