@@ -431,6 +431,12 @@ impl WideBvh {
         // at depth 0 was slightly better per ray but doubled A's build
         // (2.05 s vs 1.2 s); `Minimum` 2 at depth 0 mixed (B nodes down,
         // blocks up); more reinsertion (0.1-0.5) bought less per build ms.
+        // Again at 60abb9a, B per ray on bounce rays: reinsertion 0.3 / 1.0
+        // took nodes 7.48 -> 7.51 / 7.42 and blocks 2.66 -> 2.57 / 2.55, SAH
+        // 15.44 -> 15.12 / 14.96, build 61 -> 193 / 480 ms; ours/E1 bounce
+        // and shadow within +-2% (one run of 3 rounds). (Embree's tree,
+        // counted in its kernel by callgrind on the same rays: 7.2 node
+        // tests and 2.3 blocks per ray.)
         let params = BvhBuildParams {
             max_prims_per_leaf: 1,
             ploc_search_distance: PlocSearchDistance::Low,
@@ -577,7 +583,12 @@ impl WideBvh {
     // 7.88 / 7.49 -> 7.71 / 7.31, blocks 2.08 / 2.21 -> 2.26 / 2.38; 0.85:
     // 7.80 / 7.41, 2.17 / 2.29; 1.3: 7.92 / 7.53, 2.04 / 2.17; 2: 7.91 /
     // 7.53, 2.03 / 2.16. With a node step about 70 instructions and a block
-    // about 100, none moves the work per ray by more than 0.5%.
+    // about 100, none moves the work per ray by more than 0.5%. Leaves of
+    // at most 4 triangles (one block; `MAX_LEAF_TRIS`) at 60abb9a: B bounce
+    // nodes 7.48 -> 7.92, blocks 2.66 -> 2.07 per ray, and slower: 4
+    // interleaved rounds, ours/E1 -1..-6% (A-T; C bounce +0.4%): a node
+    // step costs more time than a block. At most 16: 7.46 nodes, 2.71
+    // blocks.
     fn collapse(&mut self, bvh2: &Bvh2, prims: &[Primitive]) {
         const W: usize = 8;
         const C_NODE: f32 = 1.0;
@@ -1168,7 +1179,9 @@ impl WideBvh {
     /// latency here more than instruction counts. Dropping the prefetch
     /// altogether: ours/E1 camera / bounce / shadow -3 / -2 / -2% (3 rounds
     /// of 5). Within noise: prefetching the node on top of the stack when
-    /// entering a leaf (B, 4 rounds: bounce -0.5%, shadow +1%).
+    /// entering a leaf (B, 4 rounds: bounce -0.5%, shadow +1%); prefetching
+    /// the second block of two-block leaves as well (3 rounds, A-T within
+    /// +-2% but C bounce +6%).
     #[inline(always)]
     fn prefetch_leaves(&self, node: &Node8, mask: u32) {
         #[cfg(target_arch = "x86_64")]
@@ -1509,9 +1522,21 @@ unsafe fn test_node_pre_avx2<const FOLD: bool>(
         // the stack; callgrind camera +6%); the same with the leaf tests out
         // of line (then all nine broadcasts stay in registers; 6 rounds,
         // A-T): camera +1..+3%, bounce -2..-7%, shadow -1..-5%; with these
-        // fixed rows and two addends per axis, all within +-0.02. One shared
-        // rounding bound for the three axes instead is not usable: a zero
-        // direction component (reciprocal 1e30) makes it huge.
+        // fixed rows and two addends per axis, all within +-0.02. Once more
+        // with the operands in registers (eleven broadcasts from one `asm!`
+        // as `NodeRay::loaded`, one addend spilled; each plane is still a
+        // load and an FMA, since x86's FMA overwrites one of its operands,
+        // so no fewer instructions than the subtract and multiply): 3
+        // interleaved rounds, ours/E1 camera -2..-10%, bounce -2..-4%, shadow
+        // -7..-10% (A-T). One shared rounding bound for the three axes
+        // instead is not usable: a zero direction component (reciprocal
+        // 1e30) makes it huge.
+        //
+        // Also dropped: `ROBUST_FAR` folded into the far plane's reciprocal
+        // (`rdir * (1 + 4 eps)` per row parity, which covers its four
+        // roundings; ten operands, no multiply per node, all in registers).
+        // 5 interleaved rounds, ours/E1: bounce A -2%, B and C +2%, T 0;
+        // shadow -1..-5% (A-T), K -22%; ours16 bounce -6..-8%.
         let (x0, x1) = (slab!(0, 0), slab!(1, 0));
         let (y0, y1) = (slab!(2, 1), slab!(3, 1));
         let (z0, z1) = (slab!(4, 2), slab!(5, 2));
