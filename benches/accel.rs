@@ -9,7 +9,10 @@
 //! on a shared machine. Throughput is in rays ("elements") per second.
 //!
 //! `cargo bench --bench accel` (ours vs obvhs's shipped CWBVH traversal);
-//! `cargo bench --features embree --bench accel` adds Embree 3.
+//! `cargo bench --features embree --bench accel` adds Embree 3: its default
+//! kernels (`embree`, `embree16`) and its robust mode (`embree-robust`,
+//! `RTC_SCENE_FLAG_ROBUST`: robust traversal and the watertight Plücker
+//! triangle test, our kernel's guarantees; single rays).
 //! `LOFT_BENCH_SCENES=B` restricts the scenes (A = 1M, B = 100k, C = cube,
 //! T = tea set, K = a 25-primitive Cornell box, for the renderer's scattered
 //! rays on a tiny tree).
@@ -32,6 +35,7 @@ fn backends() -> Vec<(&'static str, Backend)> {
     let mut b = vec![("ours", Backend::Bvh), ("obvhs", Backend::ObvhsCwbvh)];
     if cfg!(feature = "embree") {
         b.push(("embree", Backend::Embree));
+        b.push(("embree-robust", Backend::EmbreeRobust));
     }
     b
 }
@@ -282,7 +286,7 @@ fn scene(tag: char) -> Vec<Primitive> {
     let to = |p: Vec3| (p - c) * (1.35 / r);
     mesh.indices.iter().map(|t| Primitive::Triangle(t.map(|i| to(mesh.positions[i as usize])))).collect()
 }
-const VARIANT_NAMES: [&str; 5] = ["ours", "ours16", "obvhs", "embree", "embree16"];
+const VARIANT_NAMES: [&str; 6] = ["ours", "ours16", "obvhs", "embree", "embree-robust", "embree16"];
 
 /// (label, accel, stream API): every backend's single-ray queries, plus the
 /// 16-ray stream API of ours and Embree.

@@ -193,6 +193,8 @@ enum AccelName {
     Embree,
     /// Embree 3, subdividing Catmull-Clark cages natively (needs `--features embree`).
     EmbreeSubdiv,
+    /// Embree 3 in its robust mode: watertight triangle test (needs `--features embree`).
+    EmbreeRobust,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -384,6 +386,7 @@ fn render(args: RenderArgs) -> Result<()> {
         AccelName::Cwbvh => Backend::ObvhsCwbvh,
         AccelName::Embree => Backend::Embree,
         AccelName::EmbreeSubdiv => Backend::EmbreeSubdiv,
+        AccelName::EmbreeRobust => Backend::EmbreeRobust,
     };
     if !(args.subdiv_rate >= 1.0 && args.subdiv_rate <= 4096.0) {
         bail!("--subdiv-rate must be between 1 and 4096 segments");

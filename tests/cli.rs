@@ -332,3 +332,30 @@ fn report_writes_a_page_of_existing_files_and_fails_on_a_broken_scene() {
     assert_eq!(embree.get_pixel(0, 0).0, [188, 188, 188]);
     assert!(!listing(&dir.join("out")).iter().any(|f| f.contains(".tmp")));
 }
+
+/// `--accel embree` and `--accel embree-robust` (Embree's robust mode) render
+/// the image our kernel renders, up to rounding: the same triangles (the
+/// sphere goes to our kernel beside Embree), integrator and sampler, so the
+/// paths differ only where a hit's rounding moves a bounce.
+#[cfg(feature = "embree")]
+#[test]
+fn embree_backends_render_our_image() {
+    let dir = tmp("embree");
+    for accel in ["bvh", "embree", "embree-robust"] {
+        let out = format!("{accel}.exr");
+        let o = loft(
+            &dir,
+            &["render", p(&scene("cornell-box.xml")), "--spp", "4", "--accel", accel, "-o", &out, "-q"],
+        );
+        assert_eq!(code(&o), 0, "{accel}: {}", stderr(&o));
+    }
+    let ours = read_image(&dir.join("bvh.exr")).unwrap();
+    for accel in ["embree", "embree-robust"] {
+        let img = read_image(&dir.join(format!("{accel}.exr"))).unwrap();
+        let diff: f64 =
+            ours.rgb.iter().zip(&img.rgb).map(|(a, b)| (*a - *b).abs().element_sum() as f64).sum();
+        let sum: f64 = ours.rgb.iter().map(|a| a.element_sum() as f64).sum();
+        eprintln!("{accel}: relative difference {:.2e}", diff / sum);
+        assert!(diff / sum < 1e-4, "{accel}: relative difference {}", diff / sum);
+    }
+}

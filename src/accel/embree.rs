@@ -150,7 +150,7 @@ impl EmbreeAccel {
     /// Builds an Embree scene (build quality MEDIUM, Embree's default) with
     /// as many build threads as the current rayon pool has.
     pub fn build(prims: &[Primitive]) -> Result<EmbreeAccel, AccelError> {
-        Self::build_scene(prims, Default::default(), &[])
+        Self::build_scene(prims, Default::default(), &[], false)
     }
 
     /// As [`EmbreeAccel::build`] for primitives whose [`Primitive::Patch`]
@@ -159,11 +159,14 @@ impl EmbreeAccel {
     /// `prims.len() + (faces of subdivs[..m]) + f`. Triangles and subdivision
     /// faces go to Embree; spheres and patch pieces to our kernel beside it
     /// (Embree has no Bézier-clipping geometry; a user geometry would call
-    /// the same kernel anyway).
+    /// the same kernel anyway). `robust`: the scene gets
+    /// `RTC_SCENE_FLAG_ROBUST` (Embree's robust node test and watertight
+    /// Plücker triangle test).
     pub fn build_scene(
         prims: &[Primitive],
         patches: PatchStore,
         subdivs: &[SubdivMesh],
+        robust: bool,
     ) -> Result<EmbreeAccel, AccelError> {
         let config = CString::new(format!("threads={}", rayon::current_num_threads()))
             .map_err(|e| AccelError::Embree(e.to_string()))?;
@@ -184,6 +187,9 @@ impl EmbreeAccel {
                 holes: Vec::new(),
             };
             sys::rtcSetSceneBuildQuality(scene, sys::RTCBuildQuality::MEDIUM);
+            if robust {
+                sys::rtcSetSceneFlags(scene, sys::RTCSceneFlags::ROBUST);
+            }
 
             let mut tris = Vec::new();
             let mut others = Vec::new();
@@ -522,7 +528,7 @@ fn empty_hit() -> sys::RTCHit {
 
 #[cfg(test)]
 mod tests {
-    use super::super::scenes::{bumpy_torus, ray_sets};
+    use super::super::scenes::{bumpy_torus, inside_rays, ray_sets};
     use super::super::{Accel, Backend, Primitive};
     use crate::intersect::triangle::{RayShear, intersect_triangle};
     use crate::math::{Ray, Vec3};
@@ -598,6 +604,76 @@ mod tests {
         );
         assert!(n >= 1_000_000 && hits > 400_000);
         assert!(edge_prim + edge_miss < n / 1000, "{edge_prim} + {edge_miss} edge disagreements");
+    }
+
+    /// Embree's robust mode (`--accel embree-robust`) on a closed mesh, from
+    /// inside it, with a third of the rays aimed exactly at vertices and a
+    /// third at edge midpoints, against our kernel (which never leaks
+    /// there: `large_closed_mesh_never_leaks`). Off edges, the same hits:
+    /// `t` within 1e-5 relative (the Plücker test rounds differently) and the
+    /// same primitive, or another one meeting the ray at that `t` (a shared
+    /// edge or vertex). Where they differ, the nearer hit lies on an edge or
+    /// a vertex. Embree's robust mode differs on 17 times fewer rays than its
+    /// default mode, but not on none: it passes through a few vertices that
+    /// our kernel hits (no hit at all from inside the closed mesh).
+    #[test]
+    fn robust_embree_matches_our_hits_off_vertices() {
+        let prims = bumpy_torus(400, 200);
+        let ours = Accel::build(&prims);
+        let robust = Accel::build_with(&prims, Backend::EmbreeRobust).unwrap();
+        let fast = Accel::build_with(&prims, Backend::Embree).unwrap();
+        let rays = inside_rays(&prims, 100_000, 9);
+        // On an edge or a vertex, up to Embree's barycentrics (up to 5e-3
+        // off next to a vertex: its `t` there is up to 3e-5 from ours).
+        const EDGE: f32 = 1e-2;
+        // Rays whose hit differs from ours (at another distance, or none).
+        let mut through = [0u32; 2];
+        let (mut other_prim, mut grazing) = (0, 0);
+        for ray in &rays {
+            let a = ours.intersect(ray).expect("our kernel leaked");
+            // Grazing hits (the ray within about 1° of our triangle's plane)
+            // are skipped: their distance and barycentrics are
+            // ill-conditioned, and both Embree modes are off there by up to
+            // 1e-4 in `t` and 1e-2 in the barycentrics.
+            let Primitive::Triangle(p) = prims[a.prim as usize] else { unreachable!() };
+            let cos = ray.d.normalize().dot((p[1] - p[0]).cross(p[2] - p[0]).normalize()).abs();
+            if cos < 0.02 {
+                grazing += 1;
+                continue;
+            }
+            let tol = 1e-5 * a.t;
+            for (k, e) in [&robust, &fast].into_iter().enumerate() {
+                match e.intersect(ray) {
+                    Some(b) if (a.t - b.t).abs() <= tol => {
+                        if a.prim != b.prim {
+                            let tb = our_t(&prims, b.prim, ray)
+                                .or_else(|| Some(b.t).filter(|_| min_bary(b.uv) < EDGE));
+                            assert!(tb.is_some_and(|t| (t - a.t).abs() <= tol), "{a:?} vs {b:?}: {ray:?}");
+                            other_prim += (k == 0) as u32;
+                        }
+                    }
+                    b => {
+                        // The nearer hit lies on an edge or a vertex: one
+                        // test passed through it (or, at an edge where the
+                        // surface folds away from the ray, the other touched
+                        // it).
+                        let near = b.filter(|b| b.t < a.t).unwrap_or(a);
+                        assert!(min_bary(near.uv) < EDGE, "ours {a:?} vs Embree ({k}) {b:?}: {ray:?}");
+                        through[k] += 1;
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "{} rays ({grazing} grazing, skipped): {other_prim} other primitive at a shared edge; \
+             through an edge or vertex: robust {}, default {}",
+            rays.len(),
+            through[0],
+            through[1]
+        );
+        // (100k rays: robust 269, default 4729.)
+        assert!(4 * through[0] < through[1], "the robust mode should differ less: {through:?}");
+        assert!((through[0] as usize) < rays.len() / 100, "{through:?}");
     }
 
     fn min_bary(uv: crate::math::Vec2) -> f32 {

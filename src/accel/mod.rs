@@ -52,6 +52,11 @@ pub enum Backend {
     /// [`Accel::build_scene`] are subdivided by Embree natively
     /// ([`subdiv`]); needs the cargo feature `embree`.
     EmbreeSubdiv,
+    /// As [`Backend::Embree`] in Embree's robust mode
+    /// (`RTC_SCENE_FLAG_ROBUST`: its robust node test and watertight
+    /// Plücker triangle test, the guarantees our kernel gives); needs the
+    /// cargo feature `embree`.
+    EmbreeRobust,
 }
 
 impl Backend {
@@ -240,11 +245,14 @@ impl Accel {
                 Backend::Bvh => Inner::Wide(traverse::WideBvh::build_with_patches(prims, patches)),
                 Backend::ObvhsCwbvh => Inner::Cwbvh(CwBvhAccel::build(prims, patches)),
                 #[cfg(feature = "embree")]
-                Backend::Embree | Backend::EmbreeSubdiv => {
-                    Inner::Embree(embree::EmbreeAccel::build_scene(prims, patches, subdivs)?)
+                Backend::Embree | Backend::EmbreeSubdiv | Backend::EmbreeRobust => {
+                    let robust = backend == Backend::EmbreeRobust;
+                    Inner::Embree(embree::EmbreeAccel::build_scene(prims, patches, subdivs, robust)?)
                 }
                 #[cfg(not(feature = "embree"))]
-                Backend::Embree | Backend::EmbreeSubdiv => return Err(AccelError::EmbreeNotBuilt),
+                Backend::Embree | Backend::EmbreeSubdiv | Backend::EmbreeRobust => {
+                    return Err(AccelError::EmbreeNotBuilt);
+                }
             }
         };
         Ok(Accel { inner, build_time: start.elapsed(), num_primitives })
@@ -613,31 +621,12 @@ mod traverse_tests {
         }
     }
 
-    /// Random directions from inside the tube, plus directions aimed exactly
-    /// at mesh vertices and edge midpoints (where leaks happen).
-    fn inside_rays(prims: &[Primitive], n: usize, seed: u64) -> Vec<Ray> {
-        let mut s = Sampler::new(seed, 0, 0, 0);
-        let mut rays = Vec::with_capacity(n);
-        for k in 0..n {
-            let phi = std::f32::consts::TAU * s.next_1d();
-            let o = Vec3::new(phi.cos(), 0.0, phi.sin())
-                + 0.1 * Vec3::new(s.next_1d() - 0.5, s.next_1d() - 0.5, s.next_1d() - 0.5);
-            let target = match (k % 3, prims[(s.next_u32() as usize) % prims.len()]) {
-                (0, Primitive::Triangle(p)) => p[0],
-                (1, Primitive::Triangle(p)) => 0.5 * (p[0] + p[2]),
-                _ => o + Vec3::new(s.next_1d() - 0.5, s.next_1d() - 0.5, s.next_1d() - 0.5),
-            };
-            rays.push(Ray::new(o, target - o, 0.0, f32::INFINITY));
-        }
-        rays
-    }
-
     #[test]
     fn closed_mesh_matches_brute_force_and_never_leaks() {
         let prims = scenes::bumpy_torus(40, 20);
         let accels = backends(&prims);
         let (mut edge_ties, mut obvhs_off) = (0, 0);
-        for ray in inside_rays(&prims, 100_000, 5) {
+        for ray in scenes::inside_rays(&prims, 100_000, 5) {
             let want = brute(&prims, &ray).expect("brute force leaked");
             for (b, a) in &accels {
                 let got = a.intersect(&ray).unwrap_or_else(|| panic!("{b:?} leaked: {ray:?}"));
@@ -728,7 +717,7 @@ mod traverse_tests {
     fn large_closed_mesh_never_leaks() {
         let prims = scenes::bumpy_torus(400, 200);
         let a = Accel::build(&prims);
-        for ray in inside_rays(&prims, 100_000, 9) {
+        for ray in scenes::inside_rays(&prims, 100_000, 9) {
             assert!(a.intersect(&ray).is_some(), "leak: {ray:?}");
             let mut seg = ray;
             seg.tmax = 1e4;

@@ -86,3 +86,23 @@ pub fn ray_sets(prims: &[Primitive], accel: &Accel, size: u32, seed: u64) -> Ray
     }
     RaySets { camera, bounce, shadow }
 }
+
+/// `n` rays from inside the tube of a [`bumpy_torus`] (`prims`): a third
+/// aimed exactly at a triangle's first vertex, a third at an edge midpoint
+/// (where leaks happen), a third in random directions.
+pub fn inside_rays(prims: &[Primitive], n: usize, seed: u64) -> Vec<Ray> {
+    let mut s = Sampler::new(seed, 0, 0, 0);
+    let mut rays = Vec::with_capacity(n);
+    for k in 0..n {
+        let phi = std::f32::consts::TAU * s.next_1d();
+        let o = Vec3::new(phi.cos(), 0.0, phi.sin())
+            + 0.1 * Vec3::new(s.next_1d() - 0.5, s.next_1d() - 0.5, s.next_1d() - 0.5);
+        let target = match (k % 3, prims[(s.next_u32() as usize) % prims.len()]) {
+            (0, Primitive::Triangle(p)) => p[0],
+            (1, Primitive::Triangle(p)) => 0.5 * (p[0] + p[2]),
+            _ => o + Vec3::new(s.next_1d() - 0.5, s.next_1d() - 0.5, s.next_1d() - 0.5),
+        };
+        rays.push(Ray::new(o, target - o, 0.0, f32::INFINITY));
+    }
+    rays
+}
