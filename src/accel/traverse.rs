@@ -434,7 +434,10 @@ impl WideBvh {
         // Again at 60abb9a, B per ray on bounce rays: reinsertion 0.3 / 1.0
         // took nodes 7.48 -> 7.51 / 7.42 and blocks 2.66 -> 2.57 / 2.55, SAH
         // 15.44 -> 15.12 / 14.96, build 61 -> 193 / 480 ms; ours/E1 bounce
-        // and shadow within +-2% (one run of 3 rounds). (Embree's tree,
+        // and shadow within +-2% (one run of 3 rounds); search distance 32
+        // with reinsertion 0.05 / 1.0: nodes 7.55 / 7.34, blocks 2.62 /
+        // 2.59, build 130 / 531 ms, B and C -9..+7% with no consistent
+        // direction (one run each). (Embree's tree,
         // counted in its kernel by callgrind on the same rays: 7.2 node
         // tests and 2.3 blocks per ray.)
         let params = BvhBuildParams {
@@ -1170,7 +1173,9 @@ impl WideBvh {
     /// there (a leaf block is 160 bytes aligned to 32: three cache lines).
     /// Prefetching the entered inner children too (four lines each) lost
     /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
-    /// -13..+4%, C camera -11..-13%). Skipping it when only one child is hit
+    /// -13..+4%, C camera -11..-13%); again at 60abb9a, as Embree's BVH8
+    /// loop does it (every hit inner child): 3 rounds, ours/E1 A-T +1..-11%
+    /// (T camera -11%, C and T bounce -6..-8%). Skipping it when only one child is hit
     /// (so a leaf entered at once is not prefetched; closest and occlusion)
     /// cut B's traversal instructions by 5.2% on bounce and 4.5% on shadow
     /// rays (callgrind) but ran slower: 7 interleaved rounds, ours/E1 bounce
