@@ -928,10 +928,13 @@ impl WideBvh {
         // SAFETY: the CPU has AVX2 (checked at build).
         let mut r = unsafe { RayPre::new_avx2(ray) };
         r.row = NodeRay::scalars::<true>(&r);
+        // The sign-chosen rows' offsets, pinned by `pin_rows` at each entry to
+        // the inner nodes.
+        let rows = node_rows(&r);
         self.intersect_with(
             &r,
-            |r| unsafe { NodeRay::loaded(r) },
-            |n, p, tmax, tn| unsafe { test_node_pre_avx2::<true>(n, p, tmax, tn) },
+            |r| unsafe { (NodeRay::loaded(r), pin_rows(rows)) },
+            |n, p, tmax, tn| unsafe { test_node_rows_avx2(n, &p.0, &p.1, tmax, tn) },
         )
     }
 
@@ -1556,6 +1559,78 @@ unsafe fn test_node_pre_avx2<const FOLD: bool>(
     }
 }
 
+/// Byte offsets in a [`Node8`] of the near and far rows of each axis for
+/// ray `r`: `[near x, far x, near y, far y, near z, far z]`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn node_rows(r: &RayPre) -> [usize; 6] {
+    let n = [0, 1, 2].map(|a| r.near(a));
+    [32 * n[0], 32 * (n[0] ^ 1), 32 * n[1], 32 * (n[1] ^ 1), 32 * n[2], 32 * (n[2] ^ 1)]
+}
+
+/// `rows` through an empty `asm!` each (kept in registers over the inner
+/// nodes, as [`NodeRay::pinned`]).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn pin_rows(mut rows: [usize; 6]) -> [usize; 6] {
+    // SAFETY: an empty asm block with register operands.
+    unsafe {
+        std::arch::asm!(
+            "/* {0} {1} {2} {3} {4} {5} */",
+            inout(reg) rows[0], inout(reg) rows[1], inout(reg) rows[2],
+            inout(reg) rows[3], inout(reg) rows[4], inout(reg) rows[5],
+            options(nomem, nostack, preserves_flags)
+        );
+    }
+    rows
+}
+
+/// The folded node test on the sign-chosen rows at `rows`
+/// ([`node_rows`]): no min/max of each axis's two planes, and no `live`
+/// mask (an empty lane's `+inf..-inf` box is entered at `+inf`); the
+/// same mask and entry distances as [`test_node_portable`]. The
+/// closest-hit kernel's node test (29 instructions against the min/max
+/// form's 35): the row offsets pinned in general-purpose registers at the
+/// inner-node loop's entry as the vector operands are ([`pin_rows`]; five
+/// of the six stay there). 5 interleaved rounds against the min/max form,
+/// ours/E1: camera A/B/C/T 0.95/0.92/1.09/1.14 -> 0.98/0.95/1.12/1.15,
+/// bounce 0.94/0.91/0.92/0.97 -> 0.97/0.92/0.94/1.00; K camera 2.37 ->
+/// 2.25, bounce 2.25 -> 2.18. In the occlusion kernel and the hybrid
+/// streams' single-ray finish as well (5 rounds): single shadow rays
+/// within +-2% (A-T), K -8%, ours16 shadow A -4.5%, B -2.7%; kept to
+/// closest hits. (Measured earlier, with the offsets spilled and reloaded
+/// per node, sign-chosen rows had lost to the min/max form.)
+///
+/// # Safety
+/// The CPU has AVX2; `p` is the folded form's.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,popcnt")]
+#[inline]
+unsafe fn test_node_rows_avx2(
+    n: &Node8,
+    p: &NodeRay,
+    rows: &[usize; 6],
+    tmax: f32,
+    tnear: &mut [f32; 8],
+) -> u32 {
+    use std::arch::x86_64::*;
+    let base = n.bounds.as_ptr() as *const u8;
+    // SAFETY: every offset is a row of `n.bounds` (32-byte aligned).
+    unsafe {
+        let plane = |k: usize, a: usize| {
+            _mm256_mul_ps(_mm256_sub_ps(p.o[a], _mm256_load_ps(base.add(rows[k]) as *const f32)), p.rdir[a])
+        };
+        let t0 = _mm256_max_ps(_mm256_max_ps(plane(0, 0), plane(2, 1)), _mm256_max_ps(plane(4, 2), p.tmin));
+        let t1 = _mm256_min_ps(
+            _mm256_min_ps(plane(1, 0), plane(3, 1)),
+            _mm256_min_ps(plane(5, 2), _mm256_set1_ps(tmax)),
+        );
+        let t1 = _mm256_mul_ps(t1, p.robust);
+        _mm256_storeu_ps(tnear.as_mut_ptr(), t0);
+        _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t0, t1)) as u32
+    }
+}
+
 #[allow(clippy::needless_range_loop)] // lane loops
 #[inline(always)]
 fn test_node_portable(n: &Node8, r: &RayPre, tmax: f32, tnear: &mut [f32; 8]) -> u32 {
@@ -1857,6 +1932,16 @@ mod tests {
                     assert_eq!((got[i] + 0.0).to_bits(), (want[i] + 0.0).to_bits(), "round {round} lane {i}");
                 }
             }
+            // The sign-chosen rows (the closest-hit kernel's form).
+            let mut got = [0.0f32; 8];
+            // SAFETY: checked above.
+            let g = unsafe {
+                test_node_rows_avx2(&n, &NodeRay::loaded(&r), &pin_rows(node_rows(&r)), tmax, &mut got)
+            };
+            assert_eq!(g, m, "round {round} sign-chosen rows: {n:?}");
+            for i in Bits(m) {
+                assert_eq!((got[i] + 0.0).to_bits(), (want[i] + 0.0).to_bits(), "round {round} lane {i}");
+            }
             hits += m.count_ones();
             lanes += kids;
         }
@@ -1875,7 +1960,7 @@ mod tests {
     #[test]
     fn the_node_tests_are_conservative_and_tight() {
         let mut rnd = signed_unit_rng(0x2545_f491_4f6c_dd1d);
-        let (mut hits, mut lanes, mut loose) = (0, 0, [0u32; 2]);
+        let (mut hits, mut lanes, mut loose) = (0, 0, [0u32; 3]);
         for round in 0..6000 {
             let shift = if round % 5 == 4 { 1000.0 } else { 0.0 };
             let (n, kids, ray) = random_node_case(&mut rnd, round, shift);
@@ -1890,6 +1975,12 @@ mod tests {
                 let r = unsafe { RayPre::new_avx2(&ray) };
                 // SAFETY: checked.
                 results.push((unsafe { test_node_avx2::<true>(&n, &r, tmax, &mut tn) }, tn));
+                let mut r = r;
+                r.row = NodeRay::scalars::<true>(&r);
+                // SAFETY: checked.
+                let p = (unsafe { NodeRay::loaded(&r) }, node_rows(&r));
+                // SAFETY: checked.
+                results.push((unsafe { test_node_rows_avx2(&n, &p.0, &p.1, tmax, &mut tn) }, tn));
             }
             for (k, (m, _)) in results.iter().enumerate() {
                 assert_eq!(m >> kids, 0, "round {round} test {k}: an empty lane hit");
