@@ -437,9 +437,9 @@ impl WideBvh {
         // and shadow within +-2% (one run of 3 rounds); search distance 32
         // with reinsertion 0.05 / 1.0: nodes 7.55 / 7.34, blocks 2.62 /
         // 2.59, build 130 / 531 ms, B and C -9..+7% with no consistent
-        // direction (one run each). (Embree's tree,
-        // counted in its kernel by callgrind on the same rays: 7.2 node
-        // tests and 2.3 blocks per ray.)
+        // direction (one run each). (Embree's tree, counted in its kernel
+        // by callgrind on the same rays: 7.2 node tests and 2.3 blocks per
+        // ray.)
         let params = BvhBuildParams {
             max_prims_per_leaf: 1,
             ploc_search_distance: PlocSearchDistance::Low,
@@ -1178,11 +1178,11 @@ impl WideBvh {
     /// on most scenes and ray sets (4 and 7 interleaved rounds, BCTK:
     /// -13..+4%, C camera -11..-13%); again at 60abb9a, as Embree's BVH8
     /// loop does it (every hit inner child): 3 rounds, ours/E1 A-T +1..-11%
-    /// (T camera -11%, C and T bounce -6..-8%). Skipping it when only one child is hit
-    /// (so a leaf entered at once is not prefetched; closest and occlusion)
-    /// cut B's traversal instructions by 5.2% on bounce and 4.5% on shadow
-    /// rays (callgrind) but ran slower: 7 interleaved rounds, ours/E1 bounce
-    /// 0.866 -> 0.854, shadow 0.831 -> 0.807. Presumably the early request
+    /// (T camera -11%, C and T bounce -6..-8%). Skipping it when only one
+    /// child is hit (so a leaf entered at once is not prefetched; closest
+    /// and occlusion) cut B's traversal instructions by 5.2% on bounce and
+    /// 4.5% on shadow rays (callgrind) but ran slower: 7 interleaved rounds,
+    /// ours/E1 bounce 0.866 -> 0.854, shadow 0.831 -> 0.807. Presumably the early request
     /// overlaps the branches before the leaf's own load; time follows memory
     /// latency here more than instruction counts. Dropping the prefetch
     /// altogether: ours/E1 camera / bounce / shadow -3 / -2 / -2% (3 rounds
